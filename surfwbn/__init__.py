@@ -1,0 +1,15 @@
+"""surfwbn: Wasserstein blue-noise sampling of surfaces (Qin et al., ACM TOG 36(5), 2017).
+
+The main entry point is :func:`sample`::
+
+    import surfwbn
+    result = surfwbn.sample("bunny.obj", 5000, seed=0)
+    result.points, result.normals, result.face_index
+"""
+
+from .api import sample
+from .sampler import SampleResult, SamplerConfig
+from .surface import Surface, make_surface, unit_square
+
+__all__ = ["sample", "SampleResult", "SamplerConfig", "Surface", "make_surface", "unit_square"]
+__version__ = "0.1.0"

@@ -1,0 +1,65 @@
+"""Argument checks shared by the public functions.
+
+Every check raises ``ValueError`` (or ``TypeError``) with a one-line message that names the
+argument, what was expected and what was received.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+
+def positive_int(value: object, name: str) -> int:
+    """Return ``value`` as an ``int`` if it is a positive integer, else raise."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be a positive integer, got {value!r}")
+    if value <= 0:
+        raise ValueError(f"{name} must be a positive integer, got {value}")
+    return int(value)
+
+
+def positive_float(value: object, name: str) -> float:
+    """Return ``value`` as a finite ``float`` > 0, else raise."""
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a positive number, got {value!r}") from None
+    if not np.isfinite(number) or number <= 0:
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return number
+
+
+def unit_interval(value: object, name: str, *, closed_low: bool = False) -> float:
+    """Return ``value`` as a float in (0, 1] (or [0, 1] when ``closed_low``), else raise."""
+    number = float(value)  # type: ignore[arg-type]
+    low_ok = number >= 0 if closed_low else number > 0
+    if not (np.isfinite(number) and low_ok and number <= 1):
+        interval = "[0, 1]" if closed_low else "(0, 1]"
+        raise ValueError(f"{name} must lie in {interval}, got {value!r}")
+    return number
+
+
+def points_array(values: object, name: str, *, dim: int = 3) -> np.ndarray:
+    """Return ``values`` as a finite C-contiguous ``(n, dim)`` float64 array, else raise."""
+    array = np.asarray(values, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] != dim:
+        raise ValueError(f"{name} must have shape (n, {dim}), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        bad = int(np.count_nonzero(~np.isfinite(array).all(axis=1)))
+        raise ValueError(f"{name} contains {bad} rows with NaN or infinite coordinates")
+    return np.ascontiguousarray(array)
+
+
+def masses_array(values: object, name: str, size: int) -> np.ndarray:
+    """Return ``values`` as a non-negative ``(size,)`` float64 array summing to 1, else raise."""
+    array = np.asarray(values, dtype=np.float64)
+    if array.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {array.shape}")
+    if not np.all(np.isfinite(array)) or np.any(array < 0):
+        raise ValueError(f"{name} must be finite and non-negative")
+    total = array.sum()
+    if not np.isclose(total, 1.0, rtol=1e-6, atol=0):
+        raise ValueError(f"{name} must sum to 1, got {total:.6g}")
+    return array

@@ -1,0 +1,200 @@
+"""Sparse transport costs between samples and quadrature points over a KD-tree neighbourhood.
+
+The entropic kernel exp(-C / eps) of a squared distance C decays like a Gaussian, so pairs
+farther apart than ``radius = cutoff * sqrt(eps)`` carry a kernel value below
+exp(-cutoff**2) of the kernel's peak (1.1e-7 at the default cutoff 4) and are dropped.
+Each quadrature point keeps its nearest samples inside that radius in a fixed-width table,
+so memory is m * k, never n * m.
+
+Samples move little between iterations, so the neighbour table is searched with a slightly
+larger radius and reused: while no sample has moved by more than the slack since the
+search, every pair within the cut-off radius is still in the table and only the costs are
+recomputed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = ["NeighbourTable", "SparseCost", "neighbour_count", "neighbour_table", "euclidean_cost"]
+
+
+@dataclass(frozen=True)
+class NeighbourTable:
+    """Nearby samples of each quadrature point, found by one KD-tree search.
+
+    Attributes
+    ----------
+    indices : (m, k) int array
+        Sample index of each slot; unused slots hold 0 and are masked by ``valid``.
+    valid : (m, k) bool array
+        Slots that hold a sample.
+    anchors : (n, 3) float array
+        Sample positions at the search; the table stays complete for the cut-off radius
+        while every sample is within ``slack`` of its anchor.
+    search_radius : float
+        Radius searched: cut-off radius plus slack.
+    slack : float
+        How far samples may move before the table must be searched again.
+    truncated_rows : int
+        Rows whose k slots are all filled, so that a sample inside the search radius may
+        have been left out (the caller widens k when this is not small).
+    """
+
+    indices: np.ndarray
+    valid: np.ndarray
+    anchors: np.ndarray
+    search_radius: float
+    slack: float
+    truncated_rows: int
+
+    def is_current(self, samples: np.ndarray) -> bool:
+        """Whether the table still holds every pair within the cut-off for ``samples``."""
+        if samples.shape != self.anchors.shape:
+            return False
+        moved = np.einsum("ij,ij->i", samples - self.anchors, samples - self.anchors)
+        return bool(moved.max() <= self.slack**2)
+
+
+@dataclass(frozen=True)
+class SparseCost:
+    """Squared distances from each quadrature point to its nearby samples.
+
+    Attributes
+    ----------
+    indices : (m, k) int array
+        Sample index of each kept pair; padded entries hold 0.
+    cost : (m, k) float array
+        Squared distance of each kept pair; dropped and padded entries hold ``inf``.
+    radius : float
+        The cut-off distance.
+    """
+
+    indices: np.ndarray
+    cost: np.ndarray
+    radius: float
+
+    @property
+    def n_pairs(self) -> int:
+        """Number of kept (finite) pairs."""
+        return int(np.count_nonzero(np.isfinite(self.cost)))
+
+
+def neighbour_count(radius: float, sample_density: float, *, margin: float = 1.3) -> int:
+    """Table width k that holds every sample within ``radius`` for an even layout.
+
+    Parameters
+    ----------
+    radius : float
+        Search radius.
+    sample_density : float
+        Samples per unit area, n / A.
+    margin : float
+        Factor over the expected count pi r^2 n / A.
+
+    Returns
+    -------
+    int
+        At least 8.
+    """
+    expected = np.pi * radius**2 * sample_density
+    return int(max(8, np.ceil(margin * expected)))
+
+
+def neighbour_table(
+    samples: np.ndarray,
+    quad_points: np.ndarray,
+    radius: float,
+    k: int,
+    *,
+    slack: float = 0.0,
+    workers: int = -1,
+) -> NeighbourTable:
+    """Search the samples within ``radius + slack`` of each quadrature point.
+
+    Parameters
+    ----------
+    samples : (n, 3) float array
+    quad_points : (m, 3) float array
+    radius : float
+        Cut-off radius of the cost.
+    k : int
+        Table width (clipped to n).
+    slack : float
+        Extra search distance that lets the table be reused while samples move less.
+    workers : int
+        Threads for the KD-tree query (-1: all cores).
+
+    Returns
+    -------
+    NeighbourTable
+        Every quadrature point keeps at least its nearest sample, even beyond the radius,
+        so that it can always send its mass somewhere.
+    """
+    k = int(min(k, len(samples)))
+    search = radius + slack
+    tree = cKDTree(samples)
+    distance, index = tree.query(quad_points, k=k, distance_upper_bound=search, workers=workers)
+    distance = distance.reshape(len(quad_points), k)
+    index = index.reshape(len(quad_points), k)
+    empty = ~np.isfinite(distance[:, 0])
+    if empty.any():
+        _, nearest = tree.query(quad_points[empty], k=1, workers=workers)
+        index[empty, 0] = nearest
+        distance[empty, 0] = 0.0
+    valid = np.isfinite(distance)
+    index[~valid] = 0
+    truncated = int(np.count_nonzero(valid[:, -1])) if k < len(samples) else 0
+    return NeighbourTable(
+        indices=index.astype(np.int32),
+        valid=valid,
+        anchors=np.array(samples, dtype=np.float64),
+        search_radius=float(search),
+        slack=float(slack),
+        truncated_rows=truncated,
+    )
+
+
+def euclidean_cost(
+    table: NeighbourTable, samples: np.ndarray, quad_points: np.ndarray, radius: float
+) -> SparseCost:
+    """Squared Euclidean costs on the pairs of a neighbour table.
+
+    Parameters
+    ----------
+    table : NeighbourTable
+        Searched for positions within ``table.slack`` of ``samples``.
+    samples : (n, 3) float array
+        Current sample positions x_k.
+    quad_points : (m, 3) float array
+        Quadrature points y_j.
+    radius : float
+        Cut-off: pairs farther apart get an infinite cost, except each row's first slot
+        (its nearest sample at the search).
+
+    Returns
+    -------
+    SparseCost
+        Costs in float32 (relative precision 6e-8 is far below the kernel's tolerance).
+    """
+    # differences are taken in float32 after moving the origin onto the surface, so that a
+    # mesh far from the coordinate origin keeps its precision; axis by axis, which is
+    # several times faster than broadcasting (m, k, 3) arrays
+    origin = quad_points[0]
+    local_samples = (samples - origin).astype(np.float32)
+    local_quad = (quad_points - origin).astype(np.float32)
+    cost = np.zeros(table.indices.shape, dtype=np.float32)
+    for axis in range(3):
+        offset = local_samples[:, axis][table.indices]
+        offset -= local_quad[:, axis, None]
+        offset *= offset
+        cost += offset
+    drop = ~table.valid | (cost > np.float32(radius * radius))
+    # slot 0 (the nearest sample at the search) is always kept, so that no quadrature
+    # point is left without a sample to send its mass to
+    drop[:, 0] = False
+    cost[drop] = np.inf
+    return SparseCost(indices=table.indices, cost=cost, radius=float(radius))

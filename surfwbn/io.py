@@ -1,0 +1,289 @@
+"""Reading surfaces and writing samples: the only module that knows file formats.
+
+Meshes are read through trimesh (OBJ, PLY, STL, OFF, GLB). Samples are written as
+
+- ``.npz``: arrays ``points`` (n, 3), ``normals`` (n, 3), ``face_index`` (n,), optionally
+  ``classes`` (n,), and ``settings`` (a JSON string of the run's parameters);
+- ``.ply``: binary little-endian vertices with ``x y z`` (double), ``nx ny nz`` (float),
+  ``face_index`` (int) and optionally ``class`` (int); settings in a header comment;
+- ``.xyz``: text, one ``x y z nx ny nz`` line per sample;
+- ``.csv``: text with a header ``x,y,z,nx,ny,nz,face_index[,class]``.
+
+Every write goes to a temporary file in the target folder, renamed into place only when
+complete, so a failed run never leaves a partial file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .surface import Surface, make_surface
+
+__all__ = [
+    "MESH_SUFFIXES",
+    "SAMPLE_SUFFIXES",
+    "SampleSet",
+    "load_surface",
+    "save_samples",
+    "load_samples",
+    "check_output_path",
+    "bundled_mesh_path",
+]
+
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")
+SAMPLE_SUFFIXES = (".npz", ".ply", ".xyz", ".csv")
+
+
+def bundled_mesh_path() -> Path:
+    """Path of the bundled default mesh (Keenan Crane's "spot", CC0)."""
+    return Path(__file__).parent / "data" / "spot.obj"
+
+
+def _readable_file(path: Path, what: str) -> None:
+    if not path.exists():
+        raise FileNotFoundError(f"{what} not found: {path}")
+    if not path.is_file():
+        raise ValueError(f"{what} is not a file: {path}")
+    if not os.access(path, os.R_OK):
+        raise PermissionError(f"{what} is not readable: {path}")
+
+
+def load_surface(path: str | os.PathLike) -> Surface:
+    """Read a triangle mesh file into a :class:`~surfwbn.surface.Surface`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        An OBJ, PLY, STL, OFF or GLB file; scenes are merged into one mesh.
+
+    Returns
+    -------
+    Surface
+
+    Raises
+    ------
+    FileNotFoundError, PermissionError
+        If the file is missing or unreadable.
+    ValueError
+        If the format is unsupported, the file holds no triangle mesh, no faces, zero area,
+        or NaN/infinite vertices. The message starts with the path.
+    """
+    import trimesh
+
+    path = Path(path)
+    _readable_file(path, "mesh file")
+    suffix = path.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise ValueError(
+            f"{path}: unsupported mesh format {suffix!r} (expected one of {', '.join(MESH_SUFFIXES)})"
+        )
+    try:
+        loaded = trimesh.load(path, force="mesh", process=False)
+    except Exception as error:  # trimesh raises many types for malformed files
+        raise ValueError(f"{path}: could not read a mesh ({type(error).__name__}: {error})") from None
+    faces = getattr(loaded, "faces", None)
+    if faces is None or len(faces) == 0:
+        raise ValueError(f"{path}: the file has no faces (a point cloud or not a mesh)")
+    try:
+        return make_surface(np.asarray(loaded.vertices), np.asarray(faces))
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
+
+
+@dataclass(frozen=True)
+class SampleSet:
+    """Samples read back from a file.
+
+    Attributes
+    ----------
+    points : (n, 3) float array
+    normals : (n, 3) float array or None
+    face_index : (n,) int array or None
+    classes : (n,) int array or None
+    settings : dict
+        The parameters stored with the samples (empty for text formats).
+    """
+
+    points: np.ndarray
+    normals: np.ndarray | None
+    face_index: np.ndarray | None
+    classes: np.ndarray | None
+    settings: dict
+
+
+def check_output_path(path: str | os.PathLike) -> Path:
+    """Check that samples can be written to ``path``, before any work is done.
+
+    Raises
+    ------
+    ValueError
+        If the extension is not a sample format.
+    PermissionError, FileNotFoundError
+        If the folder does not exist or is not writable.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in SAMPLE_SUFFIXES:
+        raise ValueError(
+            f"unknown output extension {suffix or '(none)'!r} for {path} "
+            f"(expected one of {', '.join(SAMPLE_SUFFIXES)})"
+        )
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise FileNotFoundError(f"output folder does not exist: {folder}")
+    if path.is_dir():
+        raise ValueError(f"output path is a folder: {path}")
+    if not os.access(folder, os.W_OK):
+        raise PermissionError(f"output folder is not writable: {folder}")
+    return path
+
+
+def _write_ply(handle, columns: Mapping[str, np.ndarray], comment: str) -> None:
+    kinds = {np.dtype(np.float64): "double", np.dtype(np.float32): "float", np.dtype(np.int32): "int"}
+    n = len(next(iter(columns.values())))
+    header = ["ply", "format binary_little_endian 1.0", f"comment {comment}", f"element vertex {n}"]
+    header += [f"property {kinds[array.dtype]} {name}" for name, array in columns.items()]
+    header.append("end_header")
+    handle.write(("\n".join(header) + "\n").encode("ascii"))
+    record = np.dtype([(name, array.dtype.newbyteorder("<")) for name, array in columns.items()])
+    table = np.empty(n, dtype=record)
+    for name, array in columns.items():
+        table[name] = array
+    handle.write(table.tobytes())
+
+
+def save_samples(
+    path: str | os.PathLike,
+    points: np.ndarray,
+    normals: np.ndarray,
+    face_index: np.ndarray | None = None,
+    *,
+    classes: np.ndarray | None = None,
+    settings: Mapping[str, object] | None = None,
+) -> Path:
+    """Write samples atomically in the format given by the extension.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Target file: ``.npz``, ``.ply``, ``.xyz`` or ``.csv``.
+    points : (n, 3) float array
+    normals : (n, 3) float array
+    face_index : (n,) int array, optional
+        Face under each sample (omitted as -1 where not given).
+    classes : (n,) int array, optional
+        Class of each sample.
+    settings : mapping, optional
+        Parameters of the run, stored in ``.npz`` and ``.ply`` files.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
+    path = check_output_path(path)
+    points = np.asarray(points, dtype=np.float64)
+    n = len(points)
+    normals = np.asarray(normals, dtype=np.float64)
+    faces = np.full(n, -1, dtype=np.int32) if face_index is None else np.asarray(face_index, dtype=np.int32)
+    settings_json = json.dumps(dict(settings or {}), sort_keys=True, default=str)
+    suffix = path.suffix.lower()
+    handle = tempfile.NamedTemporaryFile(
+        dir=path.parent, prefix=f".{path.name}.", suffix=".part", delete=False
+    )
+    try:
+        with handle:
+            if suffix == ".npz":
+                arrays = dict(points=points, normals=normals, face_index=faces, settings=np.array(settings_json))
+                if classes is not None:
+                    arrays["classes"] = np.asarray(classes, dtype=np.int32)
+                np.savez(handle, **arrays)
+            elif suffix == ".ply":
+                columns = {"x": points[:, 0], "y": points[:, 1], "z": points[:, 2]}
+                columns.update({f"n{a}": normals[:, i].astype(np.float32) for i, a in enumerate("xyz")})
+                columns["face_index"] = faces
+                if classes is not None:
+                    columns["class"] = np.asarray(classes, dtype=np.int32)
+                _write_ply(handle, columns, "surfwbn " + settings_json)
+            elif suffix == ".xyz":
+                np.savetxt(handle, np.column_stack([points, normals]), fmt="%.17g")
+            else:  # .csv
+                names = ["x", "y", "z", "nx", "ny", "nz", "face_index"]
+                table = [points, normals, faces[:, None]]
+                if classes is not None:
+                    names.append("class")
+                    table.append(np.asarray(classes)[:, None])
+                fmt = ["%.17g"] * 6 + ["%d"] * (len(names) - 6)
+                np.savetxt(handle, np.column_stack(table), fmt=fmt, delimiter=",", header=",".join(names), comments="")
+        os.replace(handle.name, path)
+    except BaseException:
+        Path(handle.name).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _read_ply_vertices(path: Path) -> tuple[dict[str, np.ndarray], str]:
+    import trimesh
+
+    with open(path, "rb") as handle:
+        head = handle.read(65536)
+    header = head.split(b"end_header", 1)[0].decode("ascii", errors="replace")
+    comment = " ".join(line[8:] for line in header.splitlines() if line.startswith("comment "))
+    loaded = trimesh.load(path, process=False)
+    vertex = getattr(loaded, "metadata", {}).get("_ply_raw", {}).get("vertex", {}).get("data")
+    if vertex is None:
+        return {"points": np.asarray(loaded.vertices)}, comment
+    return {name: np.asarray(vertex[name]) for name in vertex.dtype.names}, comment
+
+
+def load_samples(path: str | os.PathLike) -> SampleSet:
+    """Read samples written by :func:`save_samples` (or any point file in those formats).
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.npz``, ``.ply``, ``.xyz`` or ``.csv``.
+
+    Returns
+    -------
+    SampleSet
+    """
+    path = Path(path)
+    _readable_file(path, "sample file")
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".npz":
+            with np.load(path, allow_pickle=False) as data:
+                get = lambda key: np.asarray(data[key]) if key in data.files else None  # noqa: E731
+                settings = json.loads(str(data["settings"])) if "settings" in data.files else {}
+                return SampleSet(get("points"), get("normals"), get("face_index"), get("classes"), settings)
+        if suffix in (".xyz", ".csv"):
+            table = np.loadtxt(path, delimiter="," if suffix == ".csv" else None, skiprows=1 if suffix == ".csv" else 0, ndmin=2)
+            normals = table[:, 3:6] if table.shape[1] >= 6 else None
+            face_index = table[:, 6].astype(np.int64) if table.shape[1] >= 7 else None
+            classes = table[:, 7].astype(np.int64) if table.shape[1] >= 8 else None
+            return SampleSet(table[:, :3], normals, face_index, classes, {})
+        if suffix == ".ply":
+            columns, comment = _read_ply_vertices(path)
+            if "x" not in columns:
+                return SampleSet(columns["points"], None, None, None, {})
+            points = np.column_stack([columns[a] for a in "xyz"]).astype(np.float64)
+            normals = (
+                np.column_stack([columns[f"n{a}"] for a in "xyz"]).astype(np.float64)
+                if "nx" in columns
+                else None
+            )
+            settings = {}
+            if "surfwbn " in comment:
+                settings = json.loads(comment.split("surfwbn ", 1)[1])
+            return SampleSet(points, normals, columns.get("face_index"), columns.get("class"), settings)
+    except (OSError, ValueError, KeyError) as error:
+        raise ValueError(f"{path}: could not read samples ({error})") from None
+    raise ValueError(f"{path}: unsupported sample format {suffix!r} (expected one of {', '.join(SAMPLE_SUFFIXES)})")

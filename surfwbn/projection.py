@@ -1,0 +1,149 @@
+"""Projection of points back onto a triangle surface (closest point).
+
+The barycentric update moves samples to weighted means of quadrature points, which lie off
+a curved surface; each sample is then moved to the closest point of the surface. The
+candidate faces of a point are the faces under its nearest pieces of a fine refinement (a
+KD-tree over the pieces' centroids, built once).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .surface import RefinedSurface, Surface
+
+__all__ = ["SurfaceProjector", "build_projector", "project", "Projection"]
+
+
+@dataclass(frozen=True)
+class SurfaceProjector:
+    """Candidate search and per-face constants for closest-point queries, built once.
+
+    Attributes
+    ----------
+    triangles : (n_f, 3, 3) float array
+        Corners of the surface's faces.
+    edge_gram : (n_f, 3) float array
+        Per face, e1.e1, e1.e2, e2.e2 with e1, e2 the edges from corner 0.
+    tree : scipy.spatial.cKDTree
+        Over the centroids of the refinement's pieces.
+    piece_face : (n_p,) int array
+        Face under each piece.
+    candidates : int
+        Number of nearest pieces whose faces are examined per point.
+    """
+
+    triangles: np.ndarray
+    edge_gram: np.ndarray
+    tree: cKDTree
+    piece_face: np.ndarray
+    candidates: int = 6
+
+
+@dataclass(frozen=True)
+class Projection:
+    """Closest points on the surface.
+
+    Attributes
+    ----------
+    points : (n, 3) float array
+        Projected positions, on the surface.
+    face_index : (n,) int array
+        Index into ``Surface.faces`` of the face each point lies on.
+    distance : (n,) float array
+        Distance moved by each point.
+    """
+
+    points: np.ndarray
+    face_index: np.ndarray
+    distance: np.ndarray
+
+
+def build_projector(surface: Surface, refined: RefinedSurface, *, candidates: int = 6) -> SurfaceProjector:
+    """Build the piece-centroid KD-tree of a refined surface.
+
+    Parameters
+    ----------
+    surface : Surface
+    refined : RefinedSurface
+        A refinement of ``surface`` whose pieces are smaller than the sample spacing.
+    candidates : int
+        Pieces examined per query point (more is slower and safer near sharp folds).
+    """
+    triangles = surface.vertices[surface.faces]
+    edge1 = triangles[:, 1] - triangles[:, 0]
+    edge2 = triangles[:, 2] - triangles[:, 0]
+    gram = np.column_stack(
+        [np.einsum("ij,ij->i", edge1, edge1), np.einsum("ij,ij->i", edge1, edge2), np.einsum("ij,ij->i", edge2, edge2)]
+    )
+    return SurfaceProjector(
+        triangles=triangles,
+        edge_gram=gram,
+        tree=cKDTree(refined.centroids),
+        piece_face=refined.parent_face,
+        candidates=int(min(candidates, len(refined.areas))),
+    )
+
+
+def project(projector: SurfaceProjector, points: np.ndarray, *, workers: int = -1) -> Projection:
+    """Move each point to the closest point of the surface.
+
+    Parameters
+    ----------
+    projector : SurfaceProjector
+    points : (n, 3) float array
+
+    Returns
+    -------
+    Projection
+
+    Notes
+    -----
+    The candidate faces are those under the point's nearest pieces. For each candidate the
+    orthogonal projection onto its plane is tested for lying inside the triangle; the
+    nearest such projection is the exact closest point whenever the closest point lies
+    inside a candidate face (almost always for points near the surface). Points with no
+    inside projection get the full closest-point test on all candidates
+    (:func:`trimesh.triangles.closest_point`), which handles edges and corners.
+    """
+    from trimesh.triangles import closest_point
+
+    points = np.asarray(points, dtype=np.float64)
+    k = projector.candidates
+    _, nearest_piece = projector.tree.query(points, k=k, workers=workers)
+    candidate = projector.piece_face[nearest_piece.reshape(len(points), k)]
+    corner = projector.triangles[candidate]  # (n, k, 3, 3)
+    origin = corner[:, :, 0]
+    edge1 = corner[:, :, 1] - origin
+    edge2 = corner[:, :, 2] - origin
+    offset = points[:, None, :] - origin
+    d11, d12, d22 = np.moveaxis(projector.edge_gram[candidate], -1, 0)
+    r1 = np.einsum("nkd,nkd->nk", offset, edge1)
+    r2 = np.einsum("nkd,nkd->nk", offset, edge2)
+    determinant = d11 * d22 - d12 * d12
+    beta = (d22 * r1 - d12 * r2) / determinant
+    gamma = (d11 * r2 - d12 * r1) / determinant
+    inside = (beta >= 0) & (gamma >= 0) & (beta + gamma <= 1)
+    foot = origin + beta[..., None] * edge1 + gamma[..., None] * edge2
+    distance = np.linalg.norm(foot - points[:, None, :], axis=2)
+    distance[~inside] = np.inf
+    best = np.argmin(distance, axis=1)
+    rows = np.arange(len(points))
+    result = foot[rows, best]
+    face = candidate[rows, best]
+    moved = distance[rows, best]
+    outside = ~np.isfinite(moved)
+    if outside.any():
+        corners = corner[outside].reshape(-1, 3, 3)
+        repeated = np.repeat(points[outside], k, axis=0)
+        closest = closest_point(corners, repeated).reshape(-1, k, 3)
+        gap = np.linalg.norm(closest - points[outside, None, :], axis=2)
+        pick = np.argmin(gap, axis=1)
+        sub = np.arange(len(pick))
+        result[outside] = closest[sub, pick]
+        face[outside] = candidate[outside][sub, pick]
+        moved[outside] = gap[sub, pick]
+    return Projection(points=result, face_index=face, distance=moved)

@@ -1,0 +1,485 @@
+"""Wasserstein blue-noise sampling: the constrained Wasserstein barycenter of Qin et al. 2017.
+
+The samples X (n points, mass 1/n each) minimise the entropy-regularised transport cost
+to the surface's area measure nu, discretised by a quadrature (Y, q):
+
+.. math::
+
+    X = \\arg\\min_X \\; \\min_{P \\in \\Gamma(q, a)} \\langle D(X, Y), P \\rangle - \\varepsilon H(P),
+    \\qquad D_{jk} = \\lVert y_j - x_k \\rVert^2 .
+
+Each outer iteration computes the plan P for the current X by Sinkhorn (Eq. 13-14), moves
+every sample towards the barycentre of the mass it receives (Eq. 15),
+
+.. math::
+
+    x_k \\leftarrow (1 - \\theta) x_k + \\theta \\, \\frac{\\sum_j P_{jk} y_j}{\\sum_j P_{jk}},
+
+and projects it back onto the surface. Dividing by the received mass rather than the
+nominal 1/n of Eq. 15 keeps samples on the domain when the plan is not fully converged.
+
+The loop is exposed as :func:`prepare`, :func:`initial_state` and :func:`step` so that a
+viewer can drive it one iteration at a time; :func:`sample_surface` runs it to the end.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from scipy.spatial import cKDTree
+
+from ._validate import positive_float, positive_int, unit_interval
+from .cost import NeighbourTable, euclidean_cost, neighbour_count, neighbour_table
+from .projection import SurfaceProjector, build_projector, project
+from .quadrature import Quadrature, quadrature_spacing, surface_quadrature
+from .surface import Surface, refine
+from .transport import sinkhorn
+
+__all__ = [
+    "SamplerConfig",
+    "SamplingProblem",
+    "SamplerState",
+    "SampleResult",
+    "prepare",
+    "initial_state",
+    "step",
+    "sample_surface",
+]
+
+log = logging.getLogger(__name__)
+
+SeedLike = int | np.random.Generator | None
+
+
+@dataclass(frozen=True)
+class SamplerConfig:
+    """Settings of the sampler. All lengths are relative, so results do not depend on scale.
+
+    Attributes
+    ----------
+    eps : float
+        Entropic regularisation relative to the area per sample: the absolute value is
+        ``eps * area / n`` (squared length). Smaller is more regular; 0.3 reproduces the
+        paper's Table I row eps = 1/150 on the unit square.
+    theta : float
+        Step of the barycentric update (Eq. 15), in (0, 1].
+    max_iter : int
+        Cap on outer iterations.
+    tol : float
+        Stop when the relative change of the transport energy falls below this.
+    quad_ratio : float
+        Sampling ratio n / m (samples per quadrature point), at most 1/2.
+    cutoff : float
+        Neighbourhood radius in units of sqrt(eps_abs): pairs farther apart carry a kernel
+        value below exp(-cutoff**2) of the peak and are dropped (4 -> 1.1e-7).
+    sinkhorn_tol : float
+        Final L1 tolerance on the plan's sample marginal.
+    sinkhorn_start_tol : float
+        Tolerance of the first outer iteration; it tightens geometrically to
+        ``sinkhorn_tol`` (early plans need not be exact, the samples move anyway).
+    sinkhorn_max_iter : int
+        Cap on Sinkhorn sweeps per outer iteration.
+    neighbour_slack : float
+        Extra neighbour-search distance, relative to the cut-off radius, that lets a search
+        be reused over iterations until some sample has moved that far.
+    """
+
+    eps: float = 0.3
+    theta: float = 0.8
+    max_iter: int = 40
+    tol: float = 1e-4
+    quad_ratio: float = 1 / 12
+    cutoff: float = 4.0
+    sinkhorn_tol: float = 1e-3
+    sinkhorn_start_tol: float = 5e-2
+    sinkhorn_max_iter: int = 100
+    neighbour_slack: float = 0.2
+
+    def __post_init__(self) -> None:
+        positive_float(self.eps, "eps")
+        unit_interval(self.theta, "theta")
+        positive_int(self.max_iter, "max_iter")
+        positive_float(self.tol, "tol")
+        if not 0 < float(self.quad_ratio) <= 0.5:
+            raise ValueError(f"quad_ratio (n/m) must lie in (0, 1/2], got {self.quad_ratio!r}")
+        positive_float(self.cutoff, "cutoff")
+        positive_float(self.sinkhorn_tol, "sinkhorn_tol")
+        positive_float(self.sinkhorn_start_tol, "sinkhorn_start_tol")
+        positive_int(self.sinkhorn_max_iter, "sinkhorn_max_iter")
+        if not 0 <= float(self.neighbour_slack) <= 2:
+            raise ValueError(f"neighbour_slack must lie in [0, 2], got {self.neighbour_slack!r}")
+
+
+@dataclass(frozen=True)
+class SamplingProblem:
+    """Everything about one sampling task that does not change between iterations.
+
+    Attributes
+    ----------
+    surface : Surface
+    quadrature : Quadrature
+        Discretised target measure (Y, q).
+    projector : SurfaceProjector
+        Closest-point search on the surface.
+    sample_masses : (n,) float array
+        Mass of each sample, 1/n.
+    eps : float
+        Absolute entropic regularisation (squared length).
+    radius : float
+        Cost neighbourhood radius (length).
+    config : SamplerConfig
+    """
+
+    surface: Surface
+    quadrature: Quadrature
+    projector: SurfaceProjector
+    sample_masses: np.ndarray
+    eps: float
+    radius: float
+    config: SamplerConfig
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return len(self.sample_masses)
+
+    @property
+    def hex_spacing(self) -> float:
+        """Nearest-neighbour distance of a hexagonal layout of n points on the area."""
+        return float(np.sqrt(2 * self.surface.area / (np.sqrt(3) * self.n)))
+
+
+@dataclass(frozen=True)
+class SamplerState:
+    """The sampler between two iterations.
+
+    Attributes
+    ----------
+    points : (n, 3) float array
+        Sample positions, on the surface.
+    face_index : (n,) int array
+        Face (of ``Surface.faces``) under each sample.
+    sample_potential : (n,) float array
+        Sinkhorn potential f, the warm start of the next solve.
+    neighbours : NeighbourTable or None
+        The last neighbour search, reused while the samples stay within its slack.
+    iteration : int
+        Outer iterations done.
+    energy_history : tuple of float
+        Transport energy <D, P> after each iteration, over the area per sample
+        (dimensionless).
+    marginal_error : float
+        L1 sample-marginal error of the last plan.
+    sinkhorn_iterations : int
+        Sinkhorn sweeps of the last iteration.
+    converged : bool
+        Whether the energy has stopped changing (relative change below ``tol``).
+    """
+
+    points: np.ndarray
+    face_index: np.ndarray
+    sample_potential: np.ndarray
+    neighbours: NeighbourTable | None = None
+    iteration: int = 0
+    energy_history: tuple[float, ...] = ()
+    marginal_error: float = float("nan")
+    sinkhorn_iterations: int = 0
+    converged: bool = False
+
+
+@dataclass(frozen=True)
+class SampleResult:
+    """Blue-noise samples on a surface.
+
+    Attributes
+    ----------
+    points : (n, 3) float array
+        Sample positions, on the surface.
+    normals : (n, 3) float array
+        Unit normal of the face under each sample.
+    face_index : (n,) int array
+        Index of that face in the input mesh's face list.
+    energy_history : (iterations,) float array
+        Transport energy per iteration, over the area per sample.
+    iterations : int
+    converged : bool
+    seed : int or None
+        The integer seed used (None when a Generator was passed).
+    config : SamplerConfig
+    quadrature_size : int
+        Number of quadrature points m.
+    eps_absolute : float
+        The entropic regularisation in squared length units.
+    seconds : float
+        Wall time of the run.
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    face_index: np.ndarray
+    energy_history: np.ndarray
+    iterations: int
+    converged: bool
+    seed: int | None
+    config: SamplerConfig
+    quadrature_size: int
+    eps_absolute: float
+    seconds: float
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return len(self.points)
+
+    def settings(self) -> dict[str, float | int | str | None]:
+        """The run's parameters as a flat dict (for file metadata)."""
+        values: dict[str, float | int | str | None] = dict(dataclasses.asdict(self.config))
+        values.update(
+            n=self.n,
+            seed=self.seed,
+            iterations=self.iterations,
+            quadrature_size=self.quadrature_size,
+            eps_absolute=self.eps_absolute,
+        )
+        return values
+
+
+def prepare(surface: Surface, n: int, config: SamplerConfig | None = None) -> SamplingProblem:
+    """Build the quadrature, the projector and the constants for sampling ``n`` points.
+
+    Parameters
+    ----------
+    surface : Surface
+    n : int
+        Number of samples.
+    config : SamplerConfig, optional
+
+    Returns
+    -------
+    SamplingProblem
+
+    Raises
+    ------
+    ValueError
+        If n is not a positive integer or too large for a quadrature of the surface.
+    """
+    config = config or SamplerConfig()
+    n = positive_int(n, "n")
+    m = int(np.ceil(n / config.quad_ratio))
+    spacing = quadrature_spacing(surface.area, m)
+    refined = refine(surface, 0.7 * spacing)
+    quadrature = surface_quadrature(surface, m, refined=refined)
+    # the projector needs pieces smaller than the sample spacing only, not the quadrature's
+    projector = build_projector(surface, refine(surface, 0.5 * quadrature_spacing(surface.area, n)))
+    if n > quadrature.size // 2:
+        raise ValueError(
+            f"n = {n} is too large for the quadrature ({quadrature.size} points at ratio "
+            f"{config.quad_ratio:.3g}); lower n or raise quad_ratio"
+        )
+    eps = config.eps * surface.area / n
+    return SamplingProblem(
+        surface=surface,
+        quadrature=quadrature,
+        projector=projector,
+        sample_masses=np.full(n, 1.0 / n),
+        eps=eps,
+        radius=config.cutoff * np.sqrt(eps),
+        config=config,
+    )
+
+
+def _morton_codes(points: np.ndarray, bits: int = 21) -> np.ndarray:
+    low, high = points.min(axis=0), points.max(axis=0)
+    scaled = (points - low) / np.maximum(high - low, np.finfo(float).tiny)
+    grid = np.minimum((scaled * (1 << bits)).astype(np.uint64), np.uint64((1 << bits) - 1))
+    code = np.zeros(len(points), dtype=np.uint64)
+    for bit in range(bits):
+        for axis in range(3):
+            code |= ((grid[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
+    return code
+
+
+def _lloyd_step(points: np.ndarray, quadrature: Quadrature) -> np.ndarray:
+    # move each point to the mass centroid of its Voronoi cell in the quadrature
+    _, owner = cKDTree(points).query(quadrature.points, k=1, workers=-1)
+    mass = np.bincount(owner, weights=quadrature.masses, minlength=len(points))
+    moved = points.copy()
+    has_mass = mass > 0
+    for axis in range(3):
+        total = np.bincount(owner, weights=quadrature.masses * quadrature.points[:, axis], minlength=len(points))
+        moved[has_mass, axis] = total[has_mass] / mass[has_mass]
+    return moved
+
+
+def initial_state(problem: SamplingProblem, seed: SeedLike = None, *, lloyd_steps: int = 4) -> SamplerState:
+    """A seeded, stratified start: one quadrature point per 1/n of mass along a Morton curve,
+    then a few Lloyd steps.
+
+    Ordering the quadrature along a space-filling curve and picking one point at a random
+    quantile inside each of n equal-mass stretches gives exactly n distinct, well spread
+    points. The curve's jumps leave some close pairs; Lloyd steps (hard nearest-sample
+    assignment) push those apart, which the entropic update is slow to do when a pair is
+    closer than sqrt(eps).
+
+    Parameters
+    ----------
+    problem : SamplingProblem
+    seed : None, int or numpy.random.Generator
+
+    Returns
+    -------
+    SamplerState
+    """
+    rng = np.random.default_rng(seed)
+    quadrature = problem.quadrature
+    order = np.argsort(_morton_codes(quadrature.points), kind="stable")
+    cumulative = np.cumsum(quadrature.masses[order])
+    quantiles = (np.arange(problem.n) + rng.random(problem.n)) / problem.n
+    picks = np.searchsorted(cumulative, quantiles * cumulative[-1])
+    # neighbouring stretches can pick the same point at their common end: make picks
+    # strictly increasing (m >= 2n leaves room), since coincident samples never separate
+    rank = np.arange(problem.n)
+    picks = np.maximum.accumulate(np.minimum(picks, len(order) - problem.n + rank) - rank) + rank
+    points = quadrature.points[order[picks]]
+    for _ in range(lloyd_steps):
+        points = _lloyd_step(points, quadrature)
+    projection = project(problem.projector, points)
+    return SamplerState(
+        points=projection.points,
+        face_index=projection.face_index,
+        sample_potential=np.zeros(problem.n),
+    )
+
+
+def _sinkhorn_tol(config: SamplerConfig, iteration: int) -> float:
+    # geometric tightening from the start tolerance to the final one over ~1/3 of max_iter
+    steps = max(config.max_iter // 3, 1)
+    ratio = (config.sinkhorn_tol / config.sinkhorn_start_tol) ** (1 / steps)
+    return max(config.sinkhorn_tol, config.sinkhorn_start_tol * ratio**iteration)
+
+
+def _search_neighbours(
+    problem: SamplingProblem, points: np.ndarray, previous: NeighbourTable | None
+) -> NeighbourTable:
+    # widen the table until almost no row is full (a full row may have dropped a pair)
+    slack = problem.config.neighbour_slack * problem.radius
+    density = problem.n / problem.surface.area
+    width = neighbour_count(problem.radius + slack, density)
+    if previous is not None:
+        width = max(width, previous.indices.shape[1])
+    while True:
+        table = neighbour_table(points, problem.quadrature.points, problem.radius, width, slack=slack)
+        if table.truncated_rows <= 0.01 * problem.quadrature.size or width >= problem.n:
+            return table
+        width = int(np.ceil(width * 1.5))
+
+
+def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
+    """One outer iteration: transport plan, barycentric update, projection.
+
+    Parameters
+    ----------
+    problem : SamplingProblem
+    state : SamplerState
+
+    Returns
+    -------
+    SamplerState
+        The next state (the input is not modified).
+    """
+    config = problem.config
+    quadrature = problem.quadrature
+    table = state.neighbours
+    if table is None or not table.is_current(state.points):
+        table = _search_neighbours(problem, state.points, table)
+    cost = euclidean_cost(table, state.points, quadrature.points, problem.radius)
+    plan = sinkhorn(
+        cost,
+        problem.sample_masses,
+        quadrature.masses,
+        problem.eps,
+        sample_potential=state.sample_potential,
+        tol=_sinkhorn_tol(config, state.iteration),
+        max_iter=config.sinkhorn_max_iter,
+    )
+    received = plan.sample_marginal()
+    weighted = plan.transpose_apply(quadrature.points)
+    moved = received > 0
+    target = state.points.copy()
+    target[moved] = weighted[moved] / received[moved, None]
+    theta = config.theta
+    projection = project(problem.projector, (1 - theta) * state.points + theta * target)
+    energy = plan.cost / (problem.surface.area / problem.n)
+    history = state.energy_history + (energy,)
+    converged = len(history) > 1 and abs(history[-1] - history[-2]) <= config.tol * abs(history[-1])
+    return SamplerState(
+        points=projection.points,
+        face_index=projection.face_index,
+        sample_potential=plan.sample_potential,
+        neighbours=table,
+        iteration=state.iteration + 1,
+        energy_history=history,
+        marginal_error=plan.marginal_error,
+        sinkhorn_iterations=plan.iterations,
+        converged=converged,
+    )
+
+
+def sample_surface(
+    surface: Surface,
+    n: int,
+    config: SamplerConfig | None = None,
+    *,
+    seed: SeedLike = None,
+    callback: Callable[[SamplerState], None] | None = None,
+) -> SampleResult:
+    """Run the sampler to convergence (or ``config.max_iter``) on a surface.
+
+    Parameters
+    ----------
+    surface : Surface
+    n : int
+        Exact number of samples.
+    config : SamplerConfig, optional
+    seed : None, int or numpy.random.Generator
+        Same seed, same output.
+    callback : callable, optional
+        Called with the state after every iteration (progress bars, viewers).
+
+    Returns
+    -------
+    SampleResult
+    """
+    start = time.perf_counter()
+    problem = prepare(surface, n, config)
+    state = initial_state(problem, seed)
+    while state.iteration < problem.config.max_iter and not state.converged:
+        state = step(problem, state)
+        log.debug(
+            "iteration %d energy %.6g marginal error %.2e (%d sweeps)",
+            state.iteration,
+            state.energy_history[-1],
+            state.marginal_error,
+            state.sinkhorn_iterations,
+        )
+        if callback is not None:
+            callback(state)
+    return SampleResult(
+        points=state.points,
+        normals=surface.face_normals[state.face_index],
+        face_index=surface.source_face[state.face_index],
+        energy_history=np.asarray(state.energy_history),
+        iterations=state.iteration,
+        converged=state.converged,
+        seed=seed if isinstance(seed, int) else None,
+        config=problem.config,
+        quadrature_size=problem.quadrature.size,
+        eps_absolute=problem.eps,
+        seconds=time.perf_counter() - start,
+    )
