@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ._atomic import atomic_write
 from .surface import Surface, make_surface
 
 __all__ = [
@@ -195,37 +195,29 @@ def save_samples(
     faces = np.full(n, -1, dtype=np.int32) if face_index is None else np.asarray(face_index, dtype=np.int32)
     settings_json = json.dumps(dict(settings or {}), sort_keys=True, default=str)
     suffix = path.suffix.lower()
-    handle = tempfile.NamedTemporaryFile(
-        dir=path.parent, prefix=f".{path.name}.", suffix=".part", delete=False
-    )
-    try:
-        with handle:
-            if suffix == ".npz":
-                arrays = dict(points=points, normals=normals, face_index=faces, settings=np.array(settings_json))
-                if classes is not None:
-                    arrays["classes"] = np.asarray(classes, dtype=np.int32)
-                np.savez(handle, **arrays)
-            elif suffix == ".ply":
-                columns = {"x": points[:, 0], "y": points[:, 1], "z": points[:, 2]}
-                columns.update({f"n{a}": normals[:, i].astype(np.float32) for i, a in enumerate("xyz")})
-                columns["face_index"] = faces
-                if classes is not None:
-                    columns["class"] = np.asarray(classes, dtype=np.int32)
-                _write_ply(handle, columns, "surfwbn " + settings_json)
-            elif suffix == ".xyz":
-                np.savetxt(handle, np.column_stack([points, normals]), fmt="%.17g")
-            else:  # .csv
-                names = ["x", "y", "z", "nx", "ny", "nz", "face_index"]
-                table = [points, normals, faces[:, None]]
-                if classes is not None:
-                    names.append("class")
-                    table.append(np.asarray(classes)[:, None])
-                fmt = ["%.17g"] * 6 + ["%d"] * (len(names) - 6)
-                np.savetxt(handle, np.column_stack(table), fmt=fmt, delimiter=",", header=",".join(names), comments="")
-        os.replace(handle.name, path)
-    except BaseException:
-        Path(handle.name).unlink(missing_ok=True)
-        raise
+    with atomic_write(path) as handle:
+        if suffix == ".npz":
+            arrays = dict(points=points, normals=normals, face_index=faces, settings=np.array(settings_json))
+            if classes is not None:
+                arrays["classes"] = np.asarray(classes, dtype=np.int32)
+            np.savez(handle, **arrays)
+        elif suffix == ".ply":
+            columns = {"x": points[:, 0], "y": points[:, 1], "z": points[:, 2]}
+            columns.update({f"n{a}": normals[:, i].astype(np.float32) for i, a in enumerate("xyz")})
+            columns["face_index"] = faces
+            if classes is not None:
+                columns["class"] = np.asarray(classes, dtype=np.int32)
+            _write_ply(handle, columns, "surfwbn " + settings_json)
+        elif suffix == ".xyz":
+            np.savetxt(handle, np.column_stack([points, normals]), fmt="%.17g")
+        else:  # .csv
+            names = ["x", "y", "z", "nx", "ny", "nz", "face_index"]
+            table = [points, normals, faces[:, None]]
+            if classes is not None:
+                names.append("class")
+                table.append(np.asarray(classes)[:, None])
+            fmt = ["%.17g"] * 6 + ["%d"] * (len(names) - 6)
+            np.savetxt(handle, np.column_stack(table), fmt=fmt, delimiter=",", header=",".join(names), comments="")
     return path
 
 

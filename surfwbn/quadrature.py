@@ -17,7 +17,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ._validate import positive_int
-from .surface import RefinedSurface, Surface, refine
+from .surface import RefinedSurface, Surface, principal_frame, refine
 
 __all__ = ["Quadrature", "surface_quadrature", "square_grid_quadrature", "quadrature_spacing"]
 
@@ -78,8 +78,8 @@ def square_grid_quadrature(m: int) -> Quadrature:
     return Quadrature(points=points, masses=masses, spacing=1.0 / side)
 
 
-def _cluster_by_grid(refined: RefinedSurface, cell: float, origin: np.ndarray):
-    cells = np.floor((refined.centroids - origin) / cell).astype(np.int64)
+def _cluster_by_grid(local: np.ndarray, cell: float):
+    cells = np.floor(local / cell).astype(np.int64)
     cells -= cells.min(axis=0)
     extent = cells.max(axis=0) + 1
     keys = cells[:, 0] + extent[0] * (cells[:, 1] + extent[1] * cells[:, 2])
@@ -141,10 +141,12 @@ def surface_quadrature(
         refined = refine(surface, 0.7 * spacing)
     if len(refined.areas) < m:
         raise ValueError(f"the refinement has {len(refined.areas)} triangles, fewer than m = {m}")
-    origin = refined.centroids.min(axis=0)
+    # the grid is laid in the surface's principal frame, so it turns with the surface
+    origin, axes = principal_frame(refined.centroids, refined.areas)
+    local = (refined.centroids - origin) @ axes.T
     cell = spacing
     for _ in range(3):
-        cluster = _cluster_by_grid(refined, cell, origin)
+        cluster = _cluster_by_grid(local, cell)
         count = int(cluster.max()) + 1
         if abs(count - m) <= 0.05 * m:
             break

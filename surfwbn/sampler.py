@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,7 +39,7 @@ from ._validate import positive_float, positive_int, unit_interval
 from .cost import NeighbourTable, euclidean_cost, neighbour_count, neighbour_table
 from .projection import SurfaceProjector, build_projector, project
 from .quadrature import Quadrature, quadrature_spacing, surface_quadrature
-from .surface import Surface, refine
+from .surface import Surface, principal_frame, refine
 from .transport import sinkhorn
 
 __all__ = [
@@ -65,8 +66,8 @@ class SamplerConfig:
     ----------
     eps : float
         Entropic regularisation relative to the area per sample: the absolute value is
-        ``eps * area / n`` (squared length). Smaller is more regular; 0.3 reproduces the
-        paper's Table I row eps = 1/150 on the unit square.
+        ``eps * area / n`` (squared length). Smaller is more regular; the default 0.25
+        reproduces the paper's Table I row eps = 1/150 on the unit square.
     theta : float
         Step of the barycentric update (Eq. 15), in (0, 1].
     max_iter : int
@@ -77,7 +78,7 @@ class SamplerConfig:
         Sampling ratio n / m (samples per quadrature point), at most 1/2.
     cutoff : float
         Neighbourhood radius in units of sqrt(eps_abs): pairs farther apart carry a kernel
-        value below exp(-cutoff**2) of the peak and are dropped (4 -> 1.1e-7).
+        value below exp(-cutoff**2) of the peak and are dropped (3.5 -> 4.8e-6).
     sinkhorn_tol : float
         Final L1 tolerance on the plan's sample marginal.
     sinkhorn_start_tol : float
@@ -88,18 +89,22 @@ class SamplerConfig:
     neighbour_slack : float
         Extra neighbour-search distance, relative to the cut-off radius, that lets a search
         be reused over iterations until some sample has moved that far.
+    lloyd_steps : int
+        Lloyd steps (hard nearest-sample assignment, cheap) that spread the initial layout
+        before the first entropic iteration.
     """
 
-    eps: float = 0.3
+    eps: float = 0.25
     theta: float = 0.8
-    max_iter: int = 40
+    max_iter: int = 50
     tol: float = 1e-4
-    quad_ratio: float = 1 / 12
-    cutoff: float = 4.0
-    sinkhorn_tol: float = 1e-3
+    quad_ratio: float = 1 / 10
+    cutoff: float = 3.5
+    sinkhorn_tol: float = 1e-2
     sinkhorn_start_tol: float = 5e-2
     sinkhorn_max_iter: int = 100
     neighbour_slack: float = 0.2
+    lloyd_steps: int = 4
 
     def __post_init__(self) -> None:
         positive_float(self.eps, "eps")
@@ -112,6 +117,8 @@ class SamplerConfig:
         positive_float(self.sinkhorn_tol, "sinkhorn_tol")
         positive_float(self.sinkhorn_start_tol, "sinkhorn_start_tol")
         positive_int(self.sinkhorn_max_iter, "sinkhorn_max_iter")
+        if isinstance(self.lloyd_steps, bool) or not isinstance(self.lloyd_steps, int) or self.lloyd_steps < 0:
+            raise ValueError(f"lloyd_steps must be a non-negative integer, got {self.lloyd_steps!r}")
         if not 0 <= float(self.neighbour_slack) <= 2:
             raise ValueError(f"neighbour_slack must lie in [0, 2], got {self.neighbour_slack!r}")
 
@@ -250,6 +257,26 @@ class SampleResult:
         return values
 
 
+# bytes per quadrature point: neighbour table slots (index, cost, kernel, temporaries) and
+# the refinement pieces behind it
+_BYTES_PER_SLOT = 40
+_BYTES_PER_POINT = 400
+
+
+def _check_memory(m: int, config: SamplerConfig) -> None:
+    slots = neighbour_count(config.cutoff * (1 + config.neighbour_slack) * np.sqrt(config.eps), 1.0)
+    need = m * (slots * _BYTES_PER_SLOT + _BYTES_PER_POINT)
+    try:
+        available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
+        return
+    if need > available:
+        raise ValueError(
+            f"too many samples for this machine: a quadrature of {m} points needs about "
+            f"{need / 2**30:.1f} GiB, more than its {available / 2**30:.1f} GiB of memory"
+        )
+
+
 def prepare(surface: Surface, n: int, config: SamplerConfig | None = None) -> SamplingProblem:
     """Build the quadrature, the projector and the constants for sampling ``n`` points.
 
@@ -272,6 +299,7 @@ def prepare(surface: Surface, n: int, config: SamplerConfig | None = None) -> Sa
     config = config or SamplerConfig()
     n = positive_int(n, "n")
     m = int(np.ceil(n / config.quad_ratio))
+    _check_memory(m, config)
     spacing = quadrature_spacing(surface.area, m)
     refined = refine(surface, 0.7 * spacing)
     quadrature = surface_quadrature(surface, m, refined=refined)
@@ -317,7 +345,7 @@ def _lloyd_step(points: np.ndarray, quadrature: Quadrature) -> np.ndarray:
     return moved
 
 
-def initial_state(problem: SamplingProblem, seed: SeedLike = None, *, lloyd_steps: int = 4) -> SamplerState:
+def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerState:
     """A seeded, stratified start: one quadrature point per 1/n of mass along a Morton curve,
     then a few Lloyd steps.
 
@@ -338,7 +366,8 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None, *, lloyd_step
     """
     rng = np.random.default_rng(seed)
     quadrature = problem.quadrature
-    order = np.argsort(_morton_codes(quadrature.points), kind="stable")
+    origin, axes = principal_frame(quadrature.points, quadrature.masses)
+    order = np.argsort(_morton_codes((quadrature.points - origin) @ axes.T), kind="stable")
     cumulative = np.cumsum(quadrature.masses[order])
     quantiles = (np.arange(problem.n) + rng.random(problem.n)) / problem.n
     picks = np.searchsorted(cumulative, quantiles * cumulative[-1])
@@ -347,7 +376,7 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None, *, lloyd_step
     rank = np.arange(problem.n)
     picks = np.maximum.accumulate(np.minimum(picks, len(order) - problem.n + rank) - rank) + rank
     points = quadrature.points[order[picks]]
-    for _ in range(lloyd_steps):
+    for _ in range(problem.config.lloyd_steps):
         points = _lloyd_step(points, quadrature)
     projection = project(problem.projector, points)
     return SamplerState(

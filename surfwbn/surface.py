@@ -8,7 +8,7 @@ import numpy as np
 
 from ._validate import points_array
 
-__all__ = ["Surface", "RefinedSurface", "make_surface", "unit_square", "refine"]
+__all__ = ["Surface", "RefinedSurface", "make_surface", "unit_square", "refine", "principal_frame"]
 
 
 @dataclass(frozen=True)
@@ -203,3 +203,37 @@ def refine(surface: Surface, max_edge: float) -> RefinedSurface:
         parent_face=np.concatenate(parents),
         max_edge=float(max_edge),
     )
+
+
+def principal_frame(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A frame attached to a weighted point set: its centroid and principal axes.
+
+    Grids and space-filling curves laid in this frame move with the surface, so that
+    rotating or translating a mesh rotates or translates the samples with it.
+
+    Parameters
+    ----------
+    points : (m, 3) float array
+    weights : (m,) float array
+        Non-negative, not all zero (e.g. areas).
+
+    Returns
+    -------
+    origin : (3,) float array
+        Weighted centroid.
+    axes : (3, 3) float array
+        Rows are the principal axes, by decreasing variance, each oriented so that the
+        weighted third moment along it is positive; ``(points - origin) @ axes.T`` gives
+        coordinates in the frame.
+    """
+    weights = weights / weights.sum()
+    origin = weights @ points
+    centred = points - origin
+    covariance = (centred * weights[:, None]).T @ centred
+    _, vectors = np.linalg.eigh(covariance)
+    axes = vectors[:, ::-1].T.copy()
+    skew = weights @ (centred @ axes.T) ** 3
+    axes[skew < 0] *= -1
+    if np.linalg.det(axes) < 0:
+        axes[2] *= -1
+    return origin, axes

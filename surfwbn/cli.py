@@ -1,0 +1,139 @@
+"""Command line: ``surfwbn sample MESH -n N -o OUT``. A thin layer over the Python API."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from fractions import Fraction
+from pathlib import Path
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _ratio(text: str) -> float:
+    try:
+        value = float(Fraction(text))
+    except (ValueError, ZeroDivisionError):
+        raise argparse.ArgumentTypeError(f"expected a number or a fraction like 1/10, got {text!r}") from None
+    return value
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="surfwbn", description="Wasserstein blue-noise sampling of surfaces.")
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sample = commands.add_parser(
+        "sample",
+        help="put exactly N blue-noise samples on a mesh",
+        description="Put exactly N blue-noise samples on the surface of a mesh, or on the unit square.",
+    )
+    sample.add_argument(
+        "mesh", nargs="?", type=Path, help="mesh file (OBJ, PLY, STL, OFF, GLB); the bundled 'spot' if omitted"
+    )
+    sample.add_argument("--square", action="store_true", help="sample the planar unit square (z = 0) instead")
+    sample.add_argument("-n", "--count", type=int, required=True, help="number of samples")
+    sample.add_argument("-o", "--output", type=Path, required=True, help="output file: .npz, .ply, .xyz or .csv")
+    sample.add_argument("--eps", type=float, help="entropic regularisation relative to area/n (default 0.25)")
+    sample.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sample.add_argument("--max-iter", type=int, help="cap on outer iterations (default 50)")
+    sample.add_argument("--quad-ratio", type=_ratio, help="sampling ratio n/m, e.g. 1/10 (the default)")
+    sample.add_argument("--theta", type=float, help="barycentric step (default 0.8)")
+    sample.add_argument("--png", type=Path, help="also write a PNG picture of the samples")
+    sample.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
+    return parser
+
+
+def _run_sample(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from ._validate import positive_int
+    from .api import sample
+    from .io import bundled_mesh_path, check_output_path, load_surface, save_samples
+    from .sampler import SamplerConfig
+    from .surface import unit_square
+
+    if args.square and args.mesh is not None:
+        raise ValueError("give either a mesh or --square, not both")
+    output = check_output_path(args.output)
+    if args.png is not None and args.png.suffix.lower() != ".png":
+        raise ValueError(f"--png path must end in .png, got {args.png}")
+    if args.png is not None and not (args.png.parent.is_dir() or not str(args.png.parent)):
+        raise FileNotFoundError(f"picture folder does not exist: {args.png.parent}")
+    overrides = {
+        name: value
+        for name, value in (
+            ("eps", args.eps),
+            ("max_iter", args.max_iter),
+            ("quad_ratio", args.quad_ratio),
+            ("theta", args.theta),
+        )
+        if value is not None
+    }
+    config = SamplerConfig(**overrides)
+    positive_int(args.count, "n")
+    if args.square:
+        surface, source = unit_square(), "unit square"
+    else:
+        mesh = args.mesh if args.mesh is not None else bundled_mesh_path()
+        surface, source = load_surface(mesh), str(mesh)
+
+    bars: list = []
+
+    def report(state) -> None:
+        if args.quiet:
+            return
+        if not bars:
+            bars.append(tqdm(total=config.max_iter, desc="sampling", unit="it", file=sys.stderr))
+        bars[0].update(1)
+        bars[0].set_postfix(energy=f"{state.energy_history[-1]:.5f}", marginal=f"{state.marginal_error:.1e}")
+
+    start = time.perf_counter()
+    try:
+        result = sample(surface, args.count, config=config, seed=args.seed, callback=report)
+    finally:
+        for bar in bars:
+            bar.close()
+    settings = dict(result.settings(), source=source)
+    save_samples(output, result.points, result.normals, result.face_index, settings=settings)
+    if args.png is not None:
+        from .plotting import render_samples_png
+
+        render_samples_png(
+            args.png, result.points, result.normals, planar=args.square, title=f"{Path(source).name}: {result.n} samples"
+        )
+    if not args.quiet:
+        status = "converged" if result.converged else "iteration cap"
+        print(
+            f"{result.n} samples on {source} in {time.perf_counter() - start:.2f} s, "
+            f"{result.iterations} iterations ({status}), energy {result.energy_history[-1]:.5f}"
+            f" -> {output}" + (f", {args.png}" if args.png is not None else "")
+        )
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0 ok, 1 failure, 2 usage error)."""
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "sample":
+            return _run_sample(args)
+    except KeyboardInterrupt:
+        print("surfwbn: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, TypeError, OSError) as error:
+        message = str(error).splitlines()[0] if str(error) else type(error).__name__
+        print(f"surfwbn {args.command}: error: {message}", file=sys.stderr)
+        return 1
+    return 2  # pragma: no cover - argparse enforces a known command
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

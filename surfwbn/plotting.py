@@ -1,0 +1,101 @@
+"""Pictures of samples (matplotlib, off-screen). Sits on top of the library: nothing imports it."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ._atomic import atomic_write
+
+__all__ = ["render_samples_png"]
+
+
+def render_samples_png(
+    path: str | os.PathLike,
+    points: np.ndarray,
+    normals: np.ndarray | None = None,
+    *,
+    title: str = "",
+    planar: bool = False,
+    size_inches: float = 6.0,
+    dpi: int = 150,
+) -> Path:
+    """Write a PNG picture of samples, atomically.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Target ``.png`` file.
+    points : (n, 3) float array
+    normals : (n, 3) float array, optional
+        Used for shading (Lambert against a fixed light) on 3D views.
+    title : str
+        Caption above the picture.
+    planar : bool
+        Draw the x-y plane only (the unit square) instead of a 3D view.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise ValueError(f"picture path must end in .png, got {path}")
+    if not path.parent.is_dir() and str(path.parent):
+        raise FileNotFoundError(f"picture folder does not exist: {path.parent}")
+    points = np.asarray(points)
+    n = len(points)
+    dot = float(np.clip(4000.0 / max(n, 1), 0.3, 12.0))
+    figure = plt.figure(figsize=(size_inches, size_inches))
+    if planar:
+        axes = figure.add_subplot(111)
+        axes.scatter(points[:, 0], points[:, 1], s=dot, c="black", linewidths=0)
+        axes.set_aspect("equal")
+        axes.set_xlim(0, 1)
+        axes.set_ylim(0, 1)
+        axes.set_xticks([])
+        axes.set_yticks([])
+    else:
+        # two views, front and back, y up (the usual convention of OBJ files); samples
+        # whose normal faces away from the camera are hidden so the far side does not
+        # show through
+        figure.set_size_inches(2 * size_inches, size_inches)
+        low, high = points.min(axis=0), points.max(axis=0)
+        centre, half = (low + high) / 2, (high - low).max() / 2
+        light = np.array([0.3, 0.8, 0.5]) / np.linalg.norm([0.3, 0.8, 0.5])
+        for panel, azimuth in enumerate((-60.0, 120.0)):
+            axes = figure.add_subplot(1, 2, panel + 1, projection="3d")
+            axes.view_init(elev=20, azim=azimuth, vertical_axis="y")
+            visible = np.ones(n, dtype=bool)
+            shade = np.full(n, 0.7)
+            if normals is not None:
+                elevation, azim = np.radians(20.0), np.radians(azimuth)
+                # camera direction for vertical_axis="y": matplotlib rotates (x, y, z) -> (z, x, y)
+                toward = np.array(
+                    [np.cos(elevation) * np.sin(azim), np.sin(elevation), np.cos(elevation) * np.cos(azim)]
+                )
+                visible = np.asarray(normals) @ toward > -0.05
+                shade = 0.3 + 0.7 * np.abs(np.asarray(normals) @ light)
+            axes.scatter(
+                points[visible, 0], points[visible, 1], points[visible, 2], s=dot, c=shade[visible],
+                cmap="viridis", vmin=0, vmax=1, linewidths=0, depthshade=False,
+            )
+            for setter, c in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), centre):
+                setter(c - half, c + half)
+            axes.set_box_aspect((1, 1, 1))
+            axes.set_axis_off()
+    if title:
+        figure.suptitle(title, fontsize=10)
+    try:
+        with atomic_write(path) as handle:
+            figure.savefig(handle, format="png", dpi=dpi, bbox_inches="tight")
+    finally:
+        plt.close(figure)
+    return path
