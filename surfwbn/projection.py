@@ -55,11 +55,15 @@ class Projection:
         Index into ``Surface.faces`` of the face each point lies on.
     distance : (n,) float array
         Distance moved by each point.
+    on_boundary : (n,) bool array
+        Points that landed on an edge or corner of their face (not its interior): only
+        these can land exactly on top of each other.
     """
 
     points: np.ndarray
     face_index: np.ndarray
     distance: np.ndarray
+    on_boundary: np.ndarray
 
 
 def build_projector(surface: Surface, refined: RefinedSurface, *, candidates: int = 6) -> SurfaceProjector:
@@ -105,9 +109,10 @@ def project(projector: SurfaceProjector, points: np.ndarray, *, workers: int = -
     The candidate faces are those under the point's nearest pieces. For each candidate the
     orthogonal projection onto its plane is tested for lying inside the triangle; the
     nearest such projection is the exact closest point whenever the closest point lies
-    inside a candidate face (almost always for points near the surface). Points with no
-    inside projection get the full closest-point test on all candidates
-    (:func:`trimesh.triangles.closest_point`), which handles edges and corners.
+    inside a candidate face and no other candidate's plane is nearer. The remaining points
+    (near edges and corners) get the full closest-point test on all candidates
+    (:func:`trimesh.triangles.closest_point`). The result is the exact closest point of the
+    candidate faces.
     """
     from trimesh.triangles import closest_point
 
@@ -128,14 +133,18 @@ def project(projector: SurfaceProjector, points: np.ndarray, *, workers: int = -
     gamma = (d11 * r2 - d12 * r1) / determinant
     inside = (beta >= 0) & (gamma >= 0) & (beta + gamma <= 1)
     foot = origin + beta[..., None] * edge1 + gamma[..., None] * edge2
-    distance = np.linalg.norm(foot - points[:, None, :], axis=2)
-    distance[~inside] = np.inf
+    plane_distance = np.linalg.norm(foot - points[:, None, :], axis=2)
+    distance = np.where(inside, plane_distance, np.inf)
     best = np.argmin(distance, axis=1)
     rows = np.arange(len(points))
     result = foot[rows, best]
     face = candidate[rows, best]
     moved = distance[rows, best]
-    outside = ~np.isfinite(moved)
+    # a triangle is never nearer than its plane: only where some other candidate's plane is
+    # nearer than the best inside foot (or no foot is inside) can an edge or a corner be
+    # the closest point; those rows get the full closest-point test on every candidate
+    outside = np.any(~inside & (plane_distance < moved[:, None]), axis=1)
+    on_boundary = np.zeros(len(points), dtype=bool)
     if outside.any():
         corners = corner[outside].reshape(-1, 3, 3)
         repeated = np.repeat(points[outside], k, axis=0)
@@ -146,4 +155,6 @@ def project(projector: SurfaceProjector, points: np.ndarray, *, workers: int = -
         result[outside] = closest[sub, pick]
         face[outside] = candidate[outside][sub, pick]
         moved[outside] = gap[sub, pick]
-    return Projection(points=result, face_index=face, distance=moved)
+        # the closest point of a triangle whose foot lies outside it is on its boundary
+        on_boundary[outside] = ~inside[outside][sub, pick]
+    return Projection(points=result, face_index=face, distance=moved, on_boundary=on_boundary)

@@ -1,0 +1,50 @@
+"""Shared fixtures: the meshes of the shared data folder (skipped where it is absent)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SHARED_MESHES = Path(__file__).resolve().parents[2] / "shared" / "data" / "meshes"
+
+
+def shared_mesh(name: str) -> Path:
+    """Path of a mesh in the shared data folder; skips the test when it is not there."""
+    path = SHARED_MESHES / name
+    if not path.is_file():
+        pytest.skip(f"shared mesh {name} not available")
+    return path
+
+
+@pytest.fixture(scope="session")
+def bunny():
+    from surfwbn.io import load_surface
+
+    return load_surface(shared_mesh("stanford-bunny.obj"))
+
+
+@pytest.fixture(scope="session")
+def spot():
+    from surfwbn.io import bundled_mesh_path, load_surface
+
+    return load_surface(bundled_mesh_path())
+
+
+def dense_capacity(result_points: np.ndarray, surface, per_sample: int = 150):
+    """Capacity statistics of samples against a dense exact-area refinement of the surface."""
+    from surfwbn.analysis import capacity_stats
+    from surfwbn.surface import refine
+
+    pieces = refine(surface, np.sqrt(surface.area / (per_sample * len(result_points))))
+    return capacity_stats(result_points, pieces.centroids, pieces.areas)
+
+
+def distance_to_mesh(surface, points: np.ndarray) -> np.ndarray:
+    """Exact distance of points to the surface (trimesh's closest point, independent of ours)."""
+    import trimesh
+
+    mesh = trimesh.Trimesh(surface.vertices, surface.faces, process=False)
+    _, distance, _ = trimesh.proximity.closest_point(mesh, points)
+    return distance

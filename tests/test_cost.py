@@ -1,0 +1,63 @@
+import numpy as np
+import pytest
+
+from surfwbn.cost import euclidean_cost, neighbour_count, neighbour_table
+
+
+@pytest.fixture()
+def clouds():
+    rng = np.random.default_rng(0)
+    return rng.random((200, 3)), rng.random((3000, 3))
+
+
+def test_table_holds_every_pair_within_the_radius(clouds):
+    samples, quad = clouds
+    radius = 0.15
+    width = neighbour_count(radius, 200 / 1.0, margin=3.0)
+    table = neighbour_table(samples, quad, radius, width)
+    cost = euclidean_cost(table, samples, quad, radius)
+    dense = ((quad[:, None, :] - samples[None, :, :]) ** 2).sum(-1)
+    inside = dense <= radius**2
+    kept = np.zeros_like(inside)
+    rows = np.repeat(np.arange(len(quad)), cost.indices.shape[1])
+    finite = np.isfinite(cost.cost).ravel()
+    kept[rows[finite], cost.indices.ravel()[finite]] = True
+    # every pair inside the radius is kept with its exact squared distance
+    assert np.all(kept[inside])
+    np.testing.assert_allclose(cost.cost[np.isfinite(cost.cost)], dense[rows[finite], cost.indices.ravel()[finite]], rtol=1e-5)
+    # beyond the radius only each row's nearest sample survives
+    assert np.all(np.isfinite(cost.cost[:, 0]))
+    outside_kept = kept & ~inside
+    assert np.all(outside_kept.sum(axis=1) <= 1)
+    assert table.truncated_rows == 0
+    assert cost.n_pairs == int(kept.sum())
+
+
+def test_rows_with_no_sample_in_range_keep_the_nearest(clouds):
+    samples, quad = clouds
+    table = neighbour_table(samples, quad, 1e-6, 8)
+    cost = euclidean_cost(table, samples, quad, 1e-6)
+    nearest = ((quad[:, None, :] - samples[None]) ** 2).sum(-1).argmin(axis=1)
+    np.testing.assert_array_equal(cost.indices[:, 0], nearest)
+    assert np.all(np.isinf(cost.cost[:, 1:]))
+
+
+def test_reuse_is_allowed_only_within_the_slack(clouds):
+    samples, quad = clouds
+    table = neighbour_table(samples, quad, 0.1, 40, slack=0.02)
+    assert table.is_current(samples + 0.01)
+    moved = samples.copy()
+    moved[7, 0] += 0.03
+    assert not table.is_current(moved)
+    # a reused table still holds every pair within the cut-off after a small move
+    shifted = samples + np.random.default_rng(1).normal(scale=0.005, size=samples.shape)
+    assert table.is_current(shifted)
+    cost = euclidean_cost(table, shifted, quad, 0.1)
+    dense = ((quad[:, None, :] - shifted[None]) ** 2).sum(-1)
+    assert cost.n_pairs >= int((dense <= 0.01).sum())
+
+
+def test_truncation_is_reported(clouds):
+    samples, quad = clouds
+    table = neighbour_table(samples, quad, 0.5, 4)
+    assert table.truncated_rows > 0.9 * len(quad)

@@ -1,0 +1,168 @@
+import dataclasses
+
+import numpy as np
+import pytest
+
+import surfwbn
+from surfwbn.analysis import bond_orientational_order, interior_mask_square, spacing_stats
+from surfwbn.sampler import SamplerConfig, initial_state, prepare, step
+from surfwbn.surface import make_surface, unit_square
+
+from .conftest import dense_capacity, distance_to_mesh, shared_mesh
+
+
+@pytest.fixture(scope="module")
+def square_result():
+    return surfwbn.sample(unit_square(), 1024, seed=0)
+
+
+def test_square_matches_table_one(square_result):
+    points = square_result.points
+    assert points.shape == (1024, 3)
+    assert np.all(points[:, 2] == 0)
+    assert points[:, :2].min() >= 0 and points[:, :2].max() <= 1
+    mask = interior_mask_square(points)
+    stats = spacing_stats(points, 1.0, mask=mask)
+    assert stats.delta_min >= 0.73
+    assert stats.delta_avg >= 0.86
+    # more ordered than random points (about 0.35) and far from a hexagonal lattice (1)
+    assert 0.4 < bond_orientational_order(points, mask=mask) < 0.75
+
+
+def test_random_points_fail_the_square_bar():
+    # the same statistic on uniform random points: the bar is not trivially met
+    points = np.random.default_rng(0).random((1024, 2))
+    stats = spacing_stats(points, 1.0, mask=interior_mask_square(points))
+    assert stats.delta_min < 0.1 and stats.delta_avg < 0.6
+
+
+def test_eps_controls_regularity_as_in_table_one():
+    # Table I: smaller eps -> more regular; large eps -> clumping
+    averages = []
+    for eps in (0.15, 0.3, 1.5):
+        result = surfwbn.sample(unit_square(), 400, seed=1, eps=eps)
+        averages.append(spacing_stats(result.points, 1.0, mask=interior_mask_square(result.points)).delta_avg)
+    assert averages[0] > averages[1] > averages[2]
+    assert averages[2] < 0.75
+
+
+def test_same_seed_same_output_other_seed_other_output():
+    first = surfwbn.sample(unit_square(), 200, seed=5, max_iter=10)
+    again = surfwbn.sample(unit_square(), 200, seed=5, max_iter=10)
+    other = surfwbn.sample(unit_square(), 200, seed=6, max_iter=10)
+    np.testing.assert_array_equal(first.points, again.points)
+    assert not np.allclose(first.points, other.points)
+
+
+def test_step_api_drives_the_same_loop_as_sample():
+    config = SamplerConfig(max_iter=6, tol=1e-12)
+    problem = prepare(unit_square(), 150, config)
+    state = initial_state(problem, 3)
+    for _ in range(6):
+        state = step(problem, state)
+    result = surfwbn.sample(unit_square(), 150, config=config, seed=3)
+    np.testing.assert_array_equal(state.points, result.points)
+    assert state.iteration == result.iterations == 6
+    assert len(result.energy_history) == 6
+
+
+def test_energy_decreases(square_result):
+    energy = square_result.energy_history
+    assert energy[-1] < energy[0]
+    assert np.all(np.diff(energy[len(energy) // 3 :]) <= 1e-4 * energy[0])
+
+
+def test_bunny_quality_and_samples_on_the_surface(bunny):
+    result = surfwbn.sample(bunny, 5000, seed=0)
+    assert result.points.shape == (5000, 3)
+    stats = spacing_stats(result.points, bunny.area)
+    assert distance_to_mesh(bunny, result.points).max() <= 1e-6 * stats.d_hex
+    assert stats.delta_avg >= 0.87
+    assert stats.delta_min >= 0.55
+    assert stats.p01 >= 0.70
+    assert dense_capacity(result.points, bunny).cv <= 0.05
+    # normals are unit normals of the faces the samples lie on
+    np.testing.assert_allclose(np.linalg.norm(result.normals, axis=1), 1.0)
+    face_normals = bunny.face_normals[np.searchsorted(bunny.source_face, result.face_index)]
+    np.testing.assert_allclose(result.normals, face_normals)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["spot.obj", "fandisk.obj", "cow.obj"])
+def test_quality_on_other_meshes(name):
+    from surfwbn.io import load_surface
+
+    surface = load_surface(shared_mesh(name))
+    result = surfwbn.sample(surface, 5000, seed=0)
+    stats = spacing_stats(result.points, surface.area)
+    assert distance_to_mesh(surface, result.points).max() <= 1e-6 * stats.d_hex
+    assert stats.delta_avg >= 0.87
+    assert stats.delta_min >= 0.55
+    assert stats.p01 >= 0.70
+    assert dense_capacity(result.points, surface).cv <= 0.05
+
+
+def test_scale_and_rotation_do_not_change_the_statistics(bunny):
+    angle = np.radians([30, 50, -20])
+    cx, cy, cz = np.cos(angle)
+    sx, sy, sz = np.sin(angle)
+    rotation = (
+        np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+        @ np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+        @ np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    )
+    variants = {
+        "1e-3": make_surface(bunny.vertices * 1e-3, bunny.faces),
+        "1e3": make_surface(bunny.vertices * 1e3, bunny.faces),
+        "rotated": make_surface(bunny.vertices @ rotation.T + [1.0, -2.0, 3.0], bunny.faces),
+    }
+    reference = spacing_stats(surfwbn.sample(bunny, 1000, seed=2, max_iter=25).points, bunny.area)
+    for name, surface in variants.items():
+        stats = spacing_stats(surfwbn.sample(surface, 1000, seed=2, max_iter=25).points, surface.area)
+        assert abs(stats.delta_min - reference.delta_min) < 0.01, name
+        assert abs(stats.delta_avg - reference.delta_avg) < 0.01, name
+
+
+def test_open_boundary_and_duplicate_vertices():
+    # a square made of two triangles that do not share vertices: open boundary, duplicates
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    surface = make_surface(vertices, [[0, 1, 2], [3, 4, 5]])
+    result = surfwbn.sample(surface, 300, seed=0)
+    assert result.points.shape == (300, 3)
+    assert np.abs(result.points[:, 2]).max() < 1e-12
+    assert result.points[:, :2].min() >= 0 and result.points[:, :2].max() <= 1
+    stats = spacing_stats(result.points, 1.0, mask=interior_mask_square(result.points, 0.1))
+    assert stats.delta_min > 0.6
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"eps": 0}, "eps must be a positive"),
+        ({"eps": -1.0}, "eps must be a positive"),
+        ({"theta": 1.5}, "theta must lie in"),
+        ({"quad_ratio": 0.9}, "quad_ratio"),
+        ({"max_iter": 0}, "max_iter must be a positive integer"),
+    ],
+)
+def test_bad_settings_are_rejected(settings, message):
+    with pytest.raises(ValueError, match=message):
+        dataclasses.replace(SamplerConfig(), **settings)
+
+
+@pytest.mark.parametrize(("n", "error", "message"), [(0, ValueError, "positive"), (2.5, TypeError, "integer")])
+def test_bad_counts_are_rejected(n, error, message):
+    with pytest.raises(error, match=message):
+        surfwbn.sample(unit_square(), n)
+
+
+def test_too_many_samples_for_the_quadrature_are_rejected():
+    # a single tiny triangle of 3 refinement pieces cannot hold 1000 samples at ratio 1/2
+    surface = make_surface([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    with pytest.raises(ValueError, match="too large for the quadrature|too many samples"):
+        surfwbn.sample(surface, 10**9)
+
+
+def test_unknown_setting_is_rejected():
+    with pytest.raises(TypeError, match="unknown sampler setting"):
+        surfwbn.sample(unit_square(), 10, epsilon=0.2)

@@ -1,0 +1,73 @@
+import numpy as np
+import pytest
+
+from surfwbn.surface import make_surface, principal_frame, refine, unit_square
+
+
+def test_single_triangle_area_and_normal():
+    surface = make_surface([[0, 0, 0], [2, 0, 0], [0, 3, 0]], [[0, 1, 2]])
+    assert surface.area == pytest.approx(3.0)
+    np.testing.assert_allclose(surface.face_normals[0], [0, 0, 1])
+
+
+def test_degenerate_faces_are_dropped_and_indices_map_back():
+    vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0], [0, 0, 0]]  # 4 duplicates 0
+    faces = [[0, 1, 3], [0, 1, 2], [0, 4, 2], [1, 2, 4]]  # collinear, good, repeated vertex, good
+    surface = make_surface(vertices, faces)
+    np.testing.assert_array_equal(surface.source_face, [1, 3])
+    assert surface.area == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(
+    ("vertices", "faces", "message"),
+    [
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.zeros((0, 3), int), "no faces"),
+        ([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]], "zero area"),
+        ([[0, 0, np.nan], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], "NaN or infinite"),
+        ([[0, 0, np.inf], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], "NaN or infinite"),
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 3]], "face indices"),
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1]], "triangles"),
+    ],
+)
+def test_bad_meshes_are_rejected(vertices, faces, message):
+    with pytest.raises(ValueError, match=message):
+        make_surface(vertices, faces)
+
+
+def test_refine_partitions_each_face_exactly():
+    rng = np.random.default_rng(0)
+    vertices = rng.random((30, 3))
+    faces = np.array([rng.choice(30, 3, replace=False) for _ in range(12)])
+    surface = make_surface(vertices, faces)
+    refined = refine(surface, 0.1)
+    per_face = np.bincount(refined.parent_face, weights=refined.areas, minlength=len(surface.faces))
+    np.testing.assert_allclose(per_face, surface.face_areas, rtol=1e-12)
+    # every piece centroid lies inside its parent triangle (barycentric coordinates >= 0)
+    corners = surface.vertices[surface.faces[refined.parent_face]]
+    e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    rhs = refined.centroids - corners[:, 0]
+    gram = np.stack([np.stack([(e1 * e1).sum(1), (e1 * e2).sum(1)], 1), np.stack([(e1 * e2).sum(1), (e2 * e2).sum(1)], 1)], 1)
+    coords = np.linalg.solve(gram, np.stack([(rhs * e1).sum(1), (rhs * e2).sum(1)], 1)[..., None])[..., 0]
+    assert coords.min() > 0 and coords.sum(axis=1).max() < 1
+    # the sub-triangle edge bound: area of a piece at most that of an equilateral triangle of edge 0.1
+    longest = np.max(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2), axis=1)
+    k = np.sqrt(surface.face_areas[refined.parent_face] / refined.areas)
+    assert np.all(longest / k <= 0.1 + 1e-12)
+
+
+def test_principal_frame_turns_with_the_points():
+    rng = np.random.default_rng(1)
+    points = rng.random((500, 3)) * [3, 2, 1]
+    weights = rng.random(500)
+    angle = 0.7
+    rotation = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
+    origin, axes = principal_frame(points, weights)
+    origin_r, axes_r = principal_frame(points @ rotation.T + 5, weights)
+    local = (points - origin) @ axes.T
+    local_r = (points @ rotation.T + 5 - origin_r) @ axes_r.T
+    np.testing.assert_allclose(local, local_r, atol=1e-10)
+
+
+def test_unit_square():
+    square = unit_square()
+    assert square.area == 1.0 and square.planar_square
