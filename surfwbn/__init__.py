@@ -8,7 +8,7 @@ The main entry point is :func:`sample`::
 """
 
 from .api import sample
-from .sampler import SampleResult, SamplerConfig
+from .sampler import SamplerConfig, SampleResult
 from .surface import Surface, make_surface, unit_square
 
 __all__ = ["sample", "SampleResult", "SamplerConfig", "Surface", "make_surface", "unit_square"]

@@ -16,7 +16,9 @@ def atomic_write(path: Path) -> Iterator[BinaryIO]:
 
     On any error the temporary file is removed and ``path`` is left as it was.
     """
-    handle = tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", suffix=".part", delete=False)
+    handle = tempfile.NamedTemporaryFile(
+        dir=path.parent, prefix=f".{path.name}.", suffix=".part", delete=False
+    )
     try:
         with handle:
             yield handle

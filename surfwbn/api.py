@@ -7,7 +7,7 @@ import os
 from collections.abc import Callable
 
 from .io import load_surface
-from .sampler import SampleResult, SamplerConfig, SamplerState, SeedLike, sample_surface
+from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
 from .surface import Surface
 
 __all__ = ["sample"]

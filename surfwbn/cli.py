@@ -35,11 +35,16 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Put exactly N blue-noise samples on the surface of a mesh, or on the unit square.",
     )
     sample.add_argument(
-        "mesh", nargs="?", type=Path, help="mesh file (OBJ, PLY, STL, OFF, GLB); the bundled 'spot' if omitted"
+        "mesh",
+        nargs="?",
+        type=Path,
+        help="mesh file (OBJ, PLY, STL, OFF, GLB); the bundled 'spot' if omitted",
     )
     sample.add_argument("--square", action="store_true", help="sample the planar unit square (z = 0) instead")
     sample.add_argument("-n", "--count", type=int, required=True, help="number of samples")
-    sample.add_argument("-o", "--output", type=Path, required=True, help="output file: .npz, .ply, .xyz or .csv")
+    sample.add_argument(
+        "-o", "--output", type=Path, required=True, help="output file: .npz, .ply, .xyz or .csv"
+    )
     sample.add_argument("--eps", type=float, help="entropic regularisation relative to area/n (default 0.25)")
     sample.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sample.add_argument("--max-iter", type=int, help="cap on outer iterations (default 50)")
@@ -106,7 +111,11 @@ def _run_sample(args: argparse.Namespace) -> int:
         from .plotting import render_samples_png
 
         render_samples_png(
-            args.png, result.points, result.normals, planar=args.square, title=f"{Path(source).name}: {result.n} samples"
+            args.png,
+            result.points,
+            result.normals,
+            planar=args.square,
+            title=f"{Path(source).name}: {result.n} samples",
         )
     if not args.quiet:
         status = "converged" if result.converged else "iteration cap"

@@ -32,6 +32,10 @@ class NeighbourTable:
         Sample index of each slot; unused slots hold 0 and are masked by ``valid``.
     valid : (m, k) bool array
         Slots that hold a sample.
+    gather : (m, k) int array
+        As ``indices`` but unused slots hold n, the index of a sentinel point appended
+        far away when costs are computed, so that they get a huge cost and a zero kernel
+        without any masking.
     anchors : (n, 3) float array
         Sample positions at the search; the table stays complete for the cut-off radius
         while every sample is within ``slack`` of its anchor.
@@ -46,6 +50,7 @@ class NeighbourTable:
 
     indices: np.ndarray
     valid: np.ndarray
+    gather: np.ndarray
     anchors: np.ndarray
     search_radius: float
     slack: float
@@ -68,7 +73,7 @@ class SparseCost:
     indices : (m, k) int array
         Sample index of each kept pair; padded entries hold 0.
     cost : (m, k) float array
-        Squared distance of each kept pair; dropped and padded entries hold ``inf``.
+        Squared distance of each kept pair; padded entries hold a huge value.
     radius : float
         The cut-off distance.
     """
@@ -79,8 +84,8 @@ class SparseCost:
 
     @property
     def n_pairs(self) -> int:
-        """Number of kept (finite) pairs."""
-        return int(np.count_nonzero(np.isfinite(self.cost)))
+        """Number of pairs within the cut-off radius."""
+        return int(np.count_nonzero(self.cost <= self.radius**2))
 
 
 def neighbour_count(radius: float, sample_density: float, *, margin: float = 1.3) -> int:
@@ -146,11 +151,13 @@ def neighbour_table(
         index[empty, 0] = nearest
         distance[empty, 0] = 0.0
     valid = np.isfinite(distance)
+    gather = np.where(valid, index, len(samples)).astype(np.int32)
     index[~valid] = 0
     truncated = int(np.count_nonzero(valid[:, -1])) if k < len(samples) else 0
     return NeighbourTable(
         indices=index.astype(np.int32),
         valid=valid,
+        gather=gather,
         anchors=np.array(samples, dtype=np.float64),
         search_radius=float(search),
         slack=float(slack),
@@ -172,8 +179,9 @@ def euclidean_cost(
     quad_points : (m, 3) float array
         Quadrature points y_j.
     radius : float
-        Cut-off: pairs farther apart get an infinite cost, except each row's first slot
-        (its nearest sample at the search).
+        Cut-off radius the table was searched for. Pairs between the cut-off and the
+        search radius are kept (their kernel is below exp(-cutoff**2) anyway); unused
+        slots get the cost of a point 1e6 domain sizes away, which no kernel survives.
 
     Returns
     -------
@@ -184,17 +192,14 @@ def euclidean_cost(
     # mesh far from the coordinate origin keeps its precision; axis by axis, which is
     # several times faster than broadcasting (m, k, 3) arrays
     origin = quad_points[0]
-    local_samples = (samples - origin).astype(np.float32)
+    extent = float(np.ptp(quad_points, axis=0).max()) + (radius if np.isfinite(radius) else 0.0)
+    sentinel = origin + 1e6 * max(extent, np.finfo(np.float32).tiny)
+    local_samples = (np.vstack([samples, sentinel]) - origin).astype(np.float32)
     local_quad = (quad_points - origin).astype(np.float32)
-    cost = np.zeros(table.indices.shape, dtype=np.float32)
+    cost = np.zeros(table.gather.shape, dtype=np.float32)
     for axis in range(3):
-        offset = local_samples[:, axis][table.indices]
+        offset = local_samples[:, axis][table.gather]
         offset -= local_quad[:, axis, None]
         offset *= offset
         cost += offset
-    drop = ~table.valid | (cost > np.float32(radius * radius))
-    # slot 0 (the nearest sample at the search) is always kept, so that no quadrature
-    # point is left without a sample to send its mass to
-    drop[:, 0] = False
-    cost[drop] = np.inf
     return SparseCost(indices=table.indices, cost=cost, radius=float(radius))

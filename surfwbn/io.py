@@ -217,7 +217,9 @@ def save_samples(
                 names.append("class")
                 table.append(np.asarray(classes)[:, None])
             fmt = ["%.17g"] * 6 + ["%d"] * (len(names) - 6)
-            np.savetxt(handle, np.column_stack(table), fmt=fmt, delimiter=",", header=",".join(names), comments="")
+            np.savetxt(
+                handle, np.column_stack(table), fmt=fmt, delimiter=",", header=",".join(names), comments=""
+            )
     return path
 
 
@@ -257,7 +259,12 @@ def load_samples(path: str | os.PathLike) -> SampleSet:
                 settings = json.loads(str(data["settings"])) if "settings" in data.files else {}
                 return SampleSet(get("points"), get("normals"), get("face_index"), get("classes"), settings)
         if suffix in (".xyz", ".csv"):
-            table = np.loadtxt(path, delimiter="," if suffix == ".csv" else None, skiprows=1 if suffix == ".csv" else 0, ndmin=2)
+            table = np.loadtxt(
+                path,
+                delimiter="," if suffix == ".csv" else None,
+                skiprows=1 if suffix == ".csv" else 0,
+                ndmin=2,
+            )
             normals = table[:, 3:6] if table.shape[1] >= 6 else None
             face_index = table[:, 6].astype(np.int64) if table.shape[1] >= 7 else None
             classes = table[:, 7].astype(np.int64) if table.shape[1] >= 8 else None
@@ -278,4 +285,6 @@ def load_samples(path: str | os.PathLike) -> SampleSet:
             return SampleSet(points, normals, columns.get("face_index"), columns.get("class"), settings)
     except (OSError, ValueError, KeyError) as error:
         raise ValueError(f"{path}: could not read samples ({error})") from None
-    raise ValueError(f"{path}: unsupported sample format {suffix!r} (expected one of {', '.join(SAMPLE_SUFFIXES)})")
+    raise ValueError(
+        f"{path}: unsupported sample format {suffix!r} (expected one of {', '.join(SAMPLE_SUFFIXES)})"
+    )

@@ -84,10 +84,18 @@ def render_samples_png(
                 visible = np.asarray(normals) @ toward > -0.05
                 shade = 0.3 + 0.7 * np.abs(np.asarray(normals) @ light)
             axes.scatter(
-                points[visible, 0], points[visible, 1], points[visible, 2], s=dot, c=shade[visible],
-                cmap="viridis", vmin=0, vmax=1, linewidths=0, depthshade=False,
+                points[visible, 0],
+                points[visible, 1],
+                points[visible, 2],
+                s=dot,
+                c=shade[visible],
+                cmap="viridis",
+                vmin=0,
+                vmax=1,
+                linewidths=0,
+                depthshade=False,
             )
-            for setter, c in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), centre):
+            for setter, c in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), centre, strict=True):
                 setter(c - half, c + half)
             axes.set_box_aspect((1, 1, 1))
             axes.set_axis_off()

@@ -81,7 +81,11 @@ def build_projector(surface: Surface, refined: RefinedSurface, *, candidates: in
     edge1 = triangles[:, 1] - triangles[:, 0]
     edge2 = triangles[:, 2] - triangles[:, 0]
     gram = np.column_stack(
-        [np.einsum("ij,ij->i", edge1, edge1), np.einsum("ij,ij->i", edge1, edge2), np.einsum("ij,ij->i", edge2, edge2)]
+        [
+            np.einsum("ij,ij->i", edge1, edge1),
+            np.einsum("ij,ij->i", edge1, edge2),
+            np.einsum("ij,ij->i", edge2, edge2),
+        ]
     )
     return SurfaceProjector(
         triangles=triangles,

@@ -32,7 +32,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-
 from scipy.spatial import cKDTree
 
 from ._validate import positive_float, positive_int, unit_interval
@@ -117,7 +116,11 @@ class SamplerConfig:
         positive_float(self.sinkhorn_tol, "sinkhorn_tol")
         positive_float(self.sinkhorn_start_tol, "sinkhorn_start_tol")
         positive_int(self.sinkhorn_max_iter, "sinkhorn_max_iter")
-        if isinstance(self.lloyd_steps, bool) or not isinstance(self.lloyd_steps, int) or self.lloyd_steps < 0:
+        if (
+            isinstance(self.lloyd_steps, bool)
+            or not isinstance(self.lloyd_steps, int)
+            or self.lloyd_steps < 0
+        ):
             raise ValueError(f"lloyd_steps must be a non-negative integer, got {self.lloyd_steps!r}")
         if not 0 <= float(self.neighbour_slack) <= 2:
             raise ValueError(f"neighbour_slack must lie in [0, 2], got {self.neighbour_slack!r}")
@@ -340,7 +343,9 @@ def _lloyd_step(points: np.ndarray, quadrature: Quadrature) -> np.ndarray:
     moved = points.copy()
     has_mass = mass > 0
     for axis in range(3):
-        total = np.bincount(owner, weights=quadrature.masses * quadrature.points[:, axis], minlength=len(points))
+        total = np.bincount(
+            owner, weights=quadrature.masses * quadrature.points[:, axis], minlength=len(points)
+        )
         moved[has_mass, axis] = total[has_mass] / mass[has_mass]
     return moved
 
@@ -409,9 +414,7 @@ def _search_neighbours(
         width = int(np.ceil(width * 1.5))
 
 
-def _keep_apart(
-    projection: Projection, state: SamplerState, spacing: float
-) -> tuple[np.ndarray, np.ndarray]:
+def _keep_apart(projection: Projection, state: SamplerState, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     """Undo the move of samples that the projection put on top of another sample.
 
     Points outside a concave vertex or crease all project onto it, so two samples can land

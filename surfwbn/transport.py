@@ -129,7 +129,8 @@ def sinkhorn(
     Parameters
     ----------
     cost : SparseCost
-        Costs C_jk for the kept pairs, (m, k) table; ``inf`` marks a dropped pair.
+        Costs C_jk for the kept pairs, (m, k) table (float32); padded slots hold a cost
+        so large that their kernel is 0.
     sample_masses : (n,) float array
         Target sample marginal a (sums to 1).
     quad_masses : (m,) float array
@@ -206,8 +207,8 @@ def sinkhorn(
             u = np.ones(n, dtype=np.float32)
             v = np.ones(m, dtype=np.float32)
 
-    finite_cost = np.where(np.isfinite(table_cost), table_cost, 0).astype(np.float32).ravel()
-    weighted = sp.csr_matrix((kernel.data * finite_cost, flat_indices, indptr), shape=(m, n))
+    # padded slots have a zero kernel and a huge finite cost: their product is 0
+    weighted = sp.csr_matrix((kernel.data * table_cost.ravel(), flat_indices, indptr), shape=(m, n))
     transport_cost = float(np.dot(v.astype(np.float64), weighted @ u))
     return TransportPlan(
         kernel=kernel,

@@ -20,17 +20,20 @@ def test_table_holds_every_pair_within_the_radius(clouds):
     inside = dense <= radius**2
     kept = np.zeros_like(inside)
     rows = np.repeat(np.arange(len(quad)), cost.indices.shape[1])
-    finite = np.isfinite(cost.cost).ravel()
+    finite = table.valid.ravel()
     kept[rows[finite], cost.indices.ravel()[finite]] = True
     # every pair inside the radius is kept with its exact squared distance
     assert np.all(kept[inside])
-    np.testing.assert_allclose(cost.cost[np.isfinite(cost.cost)], dense[rows[finite], cost.indices.ravel()[finite]], rtol=1e-5)
-    # beyond the radius only each row's nearest sample survives
-    assert np.all(np.isfinite(cost.cost[:, 0]))
+    np.testing.assert_allclose(
+        cost.cost[table.valid], dense[rows[finite], cost.indices.ravel()[finite]], rtol=1e-5
+    )
+    # beyond the radius only each row's nearest sample is kept; unused slots cost far more
+    assert np.all(table.valid[:, 0])
     outside_kept = kept & ~inside
     assert np.all(outside_kept.sum(axis=1) <= 1)
+    assert cost.cost[~table.valid].min() > 1e6 * dense.max()
     assert table.truncated_rows == 0
-    assert cost.n_pairs == int(kept.sum())
+    assert cost.n_pairs == int(inside.sum())
 
 
 def test_rows_with_no_sample_in_range_keep_the_nearest(clouds):
@@ -39,7 +42,8 @@ def test_rows_with_no_sample_in_range_keep_the_nearest(clouds):
     cost = euclidean_cost(table, samples, quad, 1e-6)
     nearest = ((quad[:, None, :] - samples[None]) ** 2).sum(-1).argmin(axis=1)
     np.testing.assert_array_equal(cost.indices[:, 0], nearest)
-    assert np.all(np.isinf(cost.cost[:, 1:]))
+    assert not table.valid[:, 1:].any()
+    assert cost.cost[:, 1:].min() > 1e6
 
 
 def test_reuse_is_allowed_only_within_the_slack(clouds):

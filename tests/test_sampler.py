@@ -150,7 +150,9 @@ def test_bad_settings_are_rejected(settings, message):
         dataclasses.replace(SamplerConfig(), **settings)
 
 
-@pytest.mark.parametrize(("n", "error", "message"), [(0, ValueError, "positive"), (2.5, TypeError, "integer")])
+@pytest.mark.parametrize(
+    ("n", "error", "message"), [(0, ValueError, "positive"), (2.5, TypeError, "integer")]
+)
 def test_bad_counts_are_rejected(n, error, message):
     with pytest.raises(error, match=message):
         surfwbn.sample(unit_square(), n)

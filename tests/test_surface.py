@@ -46,7 +46,13 @@ def test_refine_partitions_each_face_exactly():
     corners = surface.vertices[surface.faces[refined.parent_face]]
     e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
     rhs = refined.centroids - corners[:, 0]
-    gram = np.stack([np.stack([(e1 * e1).sum(1), (e1 * e2).sum(1)], 1), np.stack([(e1 * e2).sum(1), (e2 * e2).sum(1)], 1)], 1)
+    gram = np.stack(
+        [
+            np.stack([(e1 * e1).sum(1), (e1 * e2).sum(1)], 1),
+            np.stack([(e1 * e2).sum(1), (e2 * e2).sum(1)], 1),
+        ],
+        1,
+    )
     coords = np.linalg.solve(gram, np.stack([(rhs * e1).sum(1), (rhs * e2).sum(1)], 1)[..., None])[..., 0]
     assert coords.min() > 0 and coords.sum(axis=1).max() < 1
     # the sub-triangle edge bound: area of a piece at most that of an equilateral triangle of edge 0.1

@@ -1,0 +1,121 @@
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from surfwbn.cli import main
+from surfwbn.io import load_samples
+
+
+def test_sample_square_writes_exact_count_and_picture(tmp_path, capsys):
+    out = tmp_path / "pts.npz"
+    png = tmp_path / "pts.png"
+    status = main(["sample", "--square", "-n", "300", "-o", str(out), "--png", str(png), "--seed", "4"])
+    assert status == 0
+    samples = load_samples(out)
+    assert samples.points.shape == (300, 3)
+    assert samples.settings["n"] == 300 and samples.settings["seed"] == 4
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    captured = capsys.readouterr()
+    assert "300 samples on unit square" in captured.out
+    assert "sampling" in captured.err  # the progress bar
+
+
+def test_sample_bundled_mesh_quietly(tmp_path, capsys):
+    out = tmp_path / "spot.ply"
+    assert main(["sample", "-n", "500", "-o", str(out), "--quiet", "--max-iter", "5"]) == 0
+    samples = load_samples(out)
+    assert samples.points.shape == (500, 3)
+    assert np.allclose(np.linalg.norm(samples.normals, axis=1), 1, atol=1e-6)
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err == ""
+
+
+def test_settings_reach_the_sampler(tmp_path):
+    out = tmp_path / "pts.npz"
+    args = ["sample", "--square", "-n", "100", "-o", str(out), "-q", "--eps", "0.4", "--quad-ratio", "1/16"]
+    assert main(args + ["--max-iter", "3", "--theta", "0.5"]) == 0
+    settings = load_samples(out).settings
+    assert settings["eps"] == 0.4 and settings["quad_ratio"] == 1 / 16
+    assert settings["max_iter"] == 3 and settings["theta"] == 0.5 and settings["iterations"] == 3
+
+
+@pytest.fixture()
+def bad_inputs(tmp_path):
+    garbage = tmp_path / "garbage.obj"
+    garbage.write_text("nothing here\n")
+    points_only = tmp_path / "points.obj"
+    points_only.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
+    flat = tmp_path / "flat.obj"
+    flat.write_text("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n")
+    nan = tmp_path / "nan.obj"
+    nan.write_text("v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    return {"garbage": garbage, "points": points_only, "flat": flat, "nan": nan}
+
+
+@pytest.mark.parametrize(
+    ("args", "status", "message"),
+    [
+        (["{tmp}/missing.obj", "-n", "10"], 1, "not found"),
+        (["{garbage}", "-n", "10"], 1, "no faces|could not read"),
+        (["{points}", "-n", "10"], 1, "no faces"),
+        (["{flat}", "-n", "10"], 1, "zero area"),
+        (["{nan}", "-n", "10"], 1, "NaN or infinite"),
+        (["--square", "-n", "0"], 1, "n must be a positive integer"),
+        (["--square", "-n", "-3"], 1, "n must be a positive integer"),
+        (["--square", "-n", "2.5"], 2, "invalid int value"),
+        (["--square", "-n", "many"], 2, "invalid int value"),
+        (["--square", "-n", "10", "--eps", "0"], 1, "eps must be a positive"),
+        (["--square", "-n", "10", "--eps", "-0.1"], 1, "eps must be a positive"),
+        (["--square", "-n", "10", "--quad-ratio", "1/0"], 2, "fraction"),
+        (["--square", "-n", "100000000000"], 1, "too many samples"),
+        (["--square", "-n", "10", "--png", "{tmp}/pic.jpg"], 1, "must end in .png"),
+        (["--square", "{garbage}", "-n", "10"], 1, "not both"),
+    ],
+)
+def test_bad_input_gives_one_line_and_no_output(tmp_path, bad_inputs, capsys, args, status, message):
+    out = tmp_path / "out.npz"
+    filled = [a.format(tmp=tmp_path, **bad_inputs) for a in args]
+    if status == 2:  # usage errors: argparse exits
+        with pytest.raises(SystemExit) as exit_info:
+            main(["sample", *filled, "-o", str(out)])
+        assert exit_info.value.code == 2
+    else:
+        assert main(["sample", *filled, "-o", str(out)]) == status
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and err.count("\n") == 0
+    assert re.search(message, err)
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+@pytest.mark.parametrize(
+    ("output", "message"),
+    [("out.txt", "unknown output extension"), ("nowhere/out.npz", "output folder does not exist")],
+)
+def test_bad_output_is_refused_before_sampling(tmp_path, capsys, output, message):
+    assert main(["sample", "--square", "-n", "10", "-o", str(tmp_path / output)]) == 1
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def test_console_script_prints_no_traceback(tmp_path):
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "surfwbn.cli",
+            "sample",
+            str(tmp_path / "none.obj"),
+            "-n",
+            "5",
+            "-o",
+            str(tmp_path / "o.npz"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 1
+    assert result.stderr.strip().count("\n") == 0 and "not found" in result.stderr

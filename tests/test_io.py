@@ -1,0 +1,125 @@
+import json
+
+import numpy as np
+import pytest
+
+from surfwbn.io import check_output_path, load_samples, load_surface, save_samples
+
+
+@pytest.fixture()
+def samples():
+    rng = np.random.default_rng(0)
+    normals = rng.normal(size=(20, 3))
+    return rng.random((20, 3)), normals / np.linalg.norm(normals, axis=1, keepdims=True), np.arange(20) * 3
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".ply", ".xyz", ".csv"])
+def test_round_trip(tmp_path, samples, suffix):
+    points, normals, faces = samples
+    classes = np.arange(20) % 3
+    path = save_samples(
+        tmp_path / f"out{suffix}", points, normals, faces, classes=classes, settings={"eps": 0.25}
+    )
+    loaded = load_samples(path)
+    np.testing.assert_array_equal(loaded.points, points)
+    np.testing.assert_allclose(loaded.normals, normals, atol=1e-7 if suffix == ".ply" else 0)
+    if suffix != ".xyz":
+        np.testing.assert_array_equal(loaded.face_index, faces)
+        np.testing.assert_array_equal(loaded.classes, classes)
+    if suffix in (".npz", ".ply"):
+        assert loaded.settings == {"eps": 0.25}
+    assert list(tmp_path.iterdir()) == [path]
+
+
+def test_ply_is_readable_by_trimesh(tmp_path, samples):
+    import trimesh
+
+    points, normals, faces = samples
+    path = save_samples(tmp_path / "out.ply", points, normals, faces)
+    cloud = trimesh.load(path)
+    np.testing.assert_array_equal(np.asarray(cloud.vertices), points)
+
+
+def test_npz_keys(tmp_path, samples):
+    points, normals, faces = samples
+    path = save_samples(tmp_path / "out.npz", points, normals, faces, settings={"n": 20})
+    with np.load(path) as data:
+        assert set(data.files) == {"points", "normals", "face_index", "settings"}
+        assert json.loads(str(data["settings"])) == {"n": 20}
+
+
+def test_failed_write_leaves_no_file(tmp_path, samples):
+    points, normals, faces = samples
+    with pytest.raises(ValueError):
+        save_samples(tmp_path / "out.csv", points, normals[:5], faces)  # shapes do not stack
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_existing_file_survives_a_failed_write(tmp_path, samples):
+    points, normals, faces = samples
+    path = save_samples(tmp_path / "out.csv", points, normals, faces)
+    before = path.read_bytes()
+    with pytest.raises(ValueError):
+        save_samples(path, points, normals[:5], faces)
+    assert path.read_bytes() == before
+    assert list(tmp_path.iterdir()) == [path]
+
+
+@pytest.mark.parametrize(
+    ("name", "message"),
+    [
+        ("out.txt", "unknown output extension"),
+        ("out", "unknown output extension"),
+        ("missing/out.npz", "does not exist"),
+    ],
+)
+def test_bad_output_paths(tmp_path, name, message):
+    with pytest.raises((ValueError, OSError), match=message):
+        check_output_path(tmp_path / name)
+
+
+def test_output_folder_must_be_writable(tmp_path):
+    import os
+
+    if os.geteuid() == 0:
+        pytest.skip("root can write anywhere")
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o500)
+    with pytest.raises(PermissionError, match="not writable"):
+        check_output_path(folder / "out.npz")
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
+
+
+def test_mesh_loading_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="not found"):
+        load_surface(tmp_path / "nothing.obj")
+    with pytest.raises(ValueError, match="not a file"):
+        load_surface(tmp_path)
+    with pytest.raises(ValueError, match="unsupported mesh format"):
+        load_surface(_write(tmp_path / "mesh.txt", "hello"))
+    with pytest.raises(ValueError, match="no faces|could not read"):
+        load_surface(_write(tmp_path / "garbage.obj", "this is not a mesh\n\x00\x01"))
+    with pytest.raises(ValueError, match="no faces"):
+        load_surface(_write(tmp_path / "points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"))
+    with pytest.raises(ValueError, match="zero area"):
+        load_surface(_write(tmp_path / "flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"))
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        load_surface(_write(tmp_path / "nan.obj", "v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"))
+    with pytest.raises(ValueError, match="could not read|no faces"):
+        load_surface(_write(tmp_path / "broken.ply", "ply\nformat ascii 1.0\nelement vertex 3\n"))
+
+
+@pytest.mark.parametrize("suffix", [".obj", ".ply", ".stl", ".off"])
+def test_mesh_formats_load_the_same_surface(tmp_path, suffix):
+    import trimesh
+
+    mesh = trimesh.creation.icosphere(subdivisions=2)
+    path = tmp_path / f"sphere{suffix}"
+    mesh.export(path)
+    surface = load_surface(path)
+    assert surface.area == pytest.approx(mesh.area, rel=1e-6)
