@@ -203,3 +203,70 @@ def euclidean_cost(
         offset *= offset
         cost += offset
     return SparseCost(indices=table.indices, cost=cost, radius=float(radius))
+
+
+def crease_factor(cos_angle: np.ndarray, *, cap: float = 4.0) -> np.ndarray:
+    r"""Squared ratio of the path along the surface to the chord, across a sharp crease.
+
+    Two points at equal distances a on either side of a sharp crease whose faces' normals
+    differ by an angle theta are a chord 2 a cos(theta / 2) apart in space and 2 a apart
+    along the surface:
+
+    .. math::
+
+        g(\theta) = \frac{1}{\cos^2(\theta / 2)} = \frac{2}{1 + \cos\theta},
+        \qquad g(0) = 1, \; g(\pi / 2) = 2,
+
+    capped at ``cap`` (reached at 120 degrees for the default 4), since nearly opposite
+    normals also meet on thin rounded parts, where the true ratio is near (pi / 2)^2.
+
+    Parameters
+    ----------
+    cos_angle : float array
+        Cosine of the angle between the two normals.
+    cap : float
+        Largest factor.
+
+    Returns
+    -------
+    float array
+        g, same shape and dtype.
+    """
+    floor = 2.0 / cap - 1.0
+    return (2.0 / (1.0 + np.maximum(cos_angle, floor))).astype(cos_angle.dtype, copy=False)
+
+
+def crease_corrected_cost(
+    cost: SparseCost, table: NeighbourTable, sample_normals: np.ndarray, quad_normals: np.ndarray
+) -> SparseCost:
+    """Stretch squared chord lengths towards squared distances along the surface.
+
+    Across a sharp crease, or between the two sides of a thin part, the straight-line
+    distance is shorter than the distance along the surface, so samples on either side
+    crowd together in space. Each squared distance is multiplied by :func:`crease_factor`
+    of the angle between the sample's and the quadrature point's normals: exact for points
+    placed symmetrically about a sharp crease, 1 + theta^2 / 4 + O(theta^4) on smooth parts
+    (where theta, and so the change, is small).
+
+    Parameters
+    ----------
+    cost : SparseCost
+        Squared Euclidean costs on ``table``.
+    table : NeighbourTable
+    sample_normals : (n, 3) float array
+        Unit normals at the samples.
+    quad_normals : (m, 3) float array
+        Unit normals at the quadrature points.
+
+    Returns
+    -------
+    SparseCost
+    """
+    padded = np.vstack([sample_normals, [0.0, 0.0, 1.0]]).astype(np.float32)
+    quad = quad_normals.astype(np.float32)
+    cosine = np.zeros(table.gather.shape, dtype=np.float32)
+    for axis in range(3):
+        component = padded[:, axis][table.gather]
+        component *= quad[:, axis, None]
+        cosine += component
+    return SparseCost(indices=cost.indices, cost=cost.cost * crease_factor(cosine), radius=cost.radius)

@@ -32,12 +32,15 @@ class Quadrature:
         Quadrature points y_j.
     masses : (m,) float array
         Their masses q_j, non-negative, summing to 1 (area fractions).
+    normals : (m, 3) float array
+        Unit area-weighted mean normal of the surface each point stands for.
     spacing : float
         Typical distance between neighbouring points, sqrt(area / m).
     """
 
     points: np.ndarray
     masses: np.ndarray
+    normals: np.ndarray
     spacing: float
 
     @property
@@ -75,29 +78,46 @@ def square_grid_quadrature(m: int) -> Quadrature:
     gx, gy = np.meshgrid(centres, centres, indexing="xy")
     points = np.column_stack([gx.ravel(), gy.ravel(), np.zeros(side * side)])
     masses = np.full(side * side, 1.0 / (side * side))
-    return Quadrature(points=points, masses=masses, spacing=1.0 / side)
+    normals = np.tile([0.0, 0.0, 1.0], (side * side, 1))
+    return Quadrature(points=points, masses=masses, normals=normals, spacing=1.0 / side)
 
 
-def _cluster_by_grid(local: np.ndarray, cell: float):
+def _cluster_by_grid(local: np.ndarray, normals: np.ndarray, areas: np.ndarray, cell: float) -> np.ndarray:
+    # grid cells, each split in two by the side its pieces face relative to the cell's mean
+    # normal: the two sides of a part thinner than a cell stay apart, smooth cells are whole
     cells = np.floor(local / cell).astype(np.int64)
     cells -= cells.min(axis=0)
     extent = cells.max(axis=0) + 1
     keys = cells[:, 0] + extent[0] * (cells[:, 1] + extent[1] * cells[:, 2])
     _, cluster = np.unique(keys, return_inverse=True)
+    cluster = cluster.ravel()
+    mean_normal = np.column_stack(
+        [np.bincount(cluster, weights=areas * normals[:, axis]) for axis in range(3)]
+    )
+    back = np.einsum("ij,ij->i", normals, mean_normal[cluster]) < 0
+    _, cluster = np.unique(2 * cluster + back, return_inverse=True)
     return cluster.ravel()
 
 
-def _merge(refined: RefinedSurface, cluster: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _merge(
+    refined: RefinedSurface, piece_normals: np.ndarray, cluster: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     count = int(cluster.max()) + 1
     mass = np.bincount(cluster, weights=refined.areas, minlength=count)
-    points = np.column_stack(
-        [
-            np.bincount(cluster, weights=refined.areas * refined.centroids[:, axis], minlength=count)
-            for axis in range(3)
-        ]
-    )
+
+    def weighted_sum(values: np.ndarray) -> np.ndarray:
+        return np.column_stack(
+            [
+                np.bincount(cluster, weights=refined.areas * values[:, axis], minlength=count)
+                for axis in range(3)
+            ]
+        )
+
     keep = mass > 0
-    return points[keep] / mass[keep, None], mass[keep]
+    points = weighted_sum(refined.centroids)[keep] / mass[keep, None]
+    normals = weighted_sum(piece_normals)[keep]
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), np.finfo(float).tiny)
+    return points, mass[keep], normals
 
 
 def surface_quadrature(
@@ -117,14 +137,16 @@ def surface_quadrature(
     Returns
     -------
     Quadrature
-        Masses are the exact areas (over the total) of the surface pieces in each grid
-        cell, points their area centroids.
+        Masses are the exact areas (over the total) of the surface pieces in each cluster,
+        points their area centroids, normals their mean normals.
 
     Notes
     -----
-    The grid cell is tuned (two secant steps) so that the count of non-empty cells is
-    close to ``m``; a surface crosses more cells per unit area where it runs diagonally to
-    the grid, so the cell is not simply sqrt(area / m).
+    Pieces are first grouped by grid cell and orientation, then regrouped by ``lloyd_steps``
+    Lloyd steps in (position, spacing * normal) space, which evens out the clusters. The
+    grid cell is tuned (two secant steps) so that the count of clusters is close to ``m``;
+    a surface crosses more cells per unit area where it runs diagonally to the grid, so
+    the cell is not simply sqrt(area / m).
 
     Examples
     --------
@@ -142,18 +164,24 @@ def surface_quadrature(
     if len(refined.areas) < m:
         raise ValueError(f"the refinement has {len(refined.areas)} triangles, fewer than m = {m}")
     # the grid is laid in the surface's principal frame, so it turns with the surface
+    piece_normals = surface.face_normals[refined.parent_face]
     origin, axes = principal_frame(refined.centroids, refined.areas)
     local = (refined.centroids - origin) @ axes.T
     cell = spacing
     for _ in range(3):
-        cluster = _cluster_by_grid(local, cell)
+        cluster = _cluster_by_grid(local, piece_normals, refined.areas, cell)
         count = int(cluster.max()) + 1
         if abs(count - m) <= 0.05 * m:
             break
         cell *= np.sqrt(count / m)
-    points, mass = _merge(refined, cluster)
+    points, mass, normals = _merge(refined, piece_normals, cluster)
+    # Lloyd steps in position and normal (normals scaled by the spacing): pieces join the
+    # nearest cluster on their own side of a thin part or a crease
+    piece_features = np.hstack([refined.centroids, spacing * piece_normals])
     for _ in range(lloyd_steps):
-        _, cluster = cKDTree(points).query(refined.centroids, k=1, workers=-1)
-        points, mass = _merge(refined, cluster)
+        _, cluster = cKDTree(np.hstack([points, spacing * normals])).query(piece_features, k=1, workers=-1)
+        points, mass, normals = _merge(refined, piece_normals, cluster)
     masses = mass / mass.sum()
-    return Quadrature(points=points, masses=masses, spacing=quadrature_spacing(surface.area, len(masses)))
+    return Quadrature(
+        points=points, masses=masses, normals=normals, spacing=quadrature_spacing(surface.area, len(masses))
+    )

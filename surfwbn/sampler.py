@@ -35,7 +35,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ._validate import positive_float, positive_int, unit_interval
-from .cost import NeighbourTable, euclidean_cost, neighbour_count, neighbour_table
+from .cost import NeighbourTable, euclidean_cost, crease_corrected_cost, neighbour_count, neighbour_table
 from .projection import Projection, SurfaceProjector, build_projector, project
 from .quadrature import Quadrature, quadrature_spacing, surface_quadrature
 from .surface import Surface, principal_frame, refine
@@ -91,6 +91,11 @@ class SamplerConfig:
     lloyd_steps : int
         Lloyd steps (hard nearest-sample assignment, cheap) that spread the initial layout
         before the first entropic iteration.
+    crease_correction : bool
+        Stretch squared distances by the angle between normals
+        (:func:`~surfwbn.cost.crease_corrected_cost`), so that samples do not crowd at
+        sharp creases and on the two sides of thin parts (an approximation of distances
+        along the surface within the kernel's reach).
     """
 
     eps: float = 0.25
@@ -104,6 +109,7 @@ class SamplerConfig:
     sinkhorn_max_iter: int = 100
     neighbour_slack: float = 0.2
     lloyd_steps: int = 4
+    crease_correction: bool = True
 
     def __post_init__(self) -> None:
         positive_float(self.eps, "eps")
@@ -455,6 +461,9 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
     if table is None or not table.is_current(state.points):
         table = _search_neighbours(problem, state.points, table)
     cost = euclidean_cost(table, state.points, quadrature.points, problem.radius)
+    if config.crease_correction and not problem.surface.planar_square:
+        sample_normals = problem.surface.face_normals[state.face_index]
+        cost = crease_corrected_cost(cost, table, sample_normals, quadrature.normals)
     plan = sinkhorn(
         cost,
         problem.sample_masses,

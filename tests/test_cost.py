@@ -65,3 +65,28 @@ def test_truncation_is_reported(clouds):
     samples, quad = clouds
     table = neighbour_table(samples, quad, 0.5, 4)
     assert table.truncated_rows > 0.9 * len(quad)
+
+
+def test_crease_factor_is_path_over_chord_squared():
+    from surfwbn.cost import crease_factor
+
+    # theta = angle between the normals; interior angle of the crease is pi - theta
+    theta = np.array([0.0, 0.3, np.pi / 2, 2 * np.pi / 3, 0.9 * np.pi])
+    a = 0.7
+    chord = 2 * a * np.cos(theta / 2)
+    expected = np.minimum((2 * a / chord) ** 2, 4.0)
+    np.testing.assert_allclose(crease_factor(np.cos(theta)), expected, rtol=1e-12)
+
+
+def test_crease_correction_on_a_right_angle():
+    # the quadrature point is on the other face of a 90-degree crease along the x axis
+    from surfwbn.cost import crease_corrected_cost
+
+    samples = np.array([[0.0, 0.5, 0.0]])  # on the face z = 0 (normal +z)
+    quad = np.array([[0.0, 0.0, -0.5], [0.0, 0.9, 0.0]])  # on the face y = 0 (normal -y), same face
+    table = neighbour_table(samples, quad, np.inf, 1)
+    cost = euclidean_cost(table, samples, quad, np.inf)
+    corrected = crease_corrected_cost(
+        cost, table, np.array([[0.0, 0.0, 1.0]]), np.array([[0, -1.0, 0], [0, 0, 1.0]])
+    )
+    np.testing.assert_allclose(corrected.cost[:, 0], [1.0, 0.16], rtol=1e-6)  # path 0.5 + 0.5; flat 0.4

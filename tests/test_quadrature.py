@@ -47,11 +47,37 @@ def test_even_in_space_on_an_uneven_triangulation():
     centroid_spacing = spacing_stats(cow.vertices[cow.faces].mean(axis=1), cow.area)
     quadrature = surface_quadrature(cow, 30000)
     spacing = spacing_stats(quadrature.points, cow.area)
-    assert centroid_spacing.p01 < 0.35
-    assert spacing.p01 > 0.5
+    assert centroid_spacing.p05 < 0.3
+    # (the lowest percentiles are pairs across the narrow gap between tail and body)
+    assert spacing.p05 > 0.6
     assert spacing.delta_avg > 0.75
     # each point carries the area around it: no mass more than 4x the mean
     assert quadrature.masses.max() < 4 * quadrature.masses.mean()
+
+
+def test_normals_are_unit_and_match_the_faces(spot):
+    quadrature = surface_quadrature(spot, 5000)
+    np.testing.assert_allclose(np.linalg.norm(quadrature.normals, axis=1), 1.0)
+    # each normal agrees with the face nearest to its point
+    import trimesh
+
+    mesh = trimesh.Trimesh(spot.vertices, spot.faces, process=False)
+    _, _, face = trimesh.proximity.closest_point(mesh, quadrature.points)
+    agreement = np.einsum("ij,ij->i", quadrature.normals, spot.face_normals[face])
+    assert np.median(agreement) > 0.99 and agreement.min() > 0
+
+
+def test_the_two_sides_of_a_thin_sheet_stay_apart():
+    # two parallel unit squares 1/20 apart facing away from each other; cells of 1/10
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    top = vertices + [0, 0, 0.05]
+    surface = make_surface(np.vstack([vertices, top]), [[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7]])
+    quadrature = surface_quadrature(surface, 200)
+    up = quadrature.normals[:, 2] > 0
+    np.testing.assert_allclose(np.abs(quadrature.normals[:, 2]), 1.0)
+    assert quadrature.masses[up].sum() == pytest.approx(0.5, abs=1e-9)
+    np.testing.assert_allclose(quadrature.points[up, 2], 0.05)
+    np.testing.assert_allclose(quadrature.points[~up, 2], 0.0, atol=1e-15)
 
 
 def test_square_surface_uses_the_grid():
