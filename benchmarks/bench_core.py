@@ -60,6 +60,8 @@ def _run_case(case: dict) -> dict:
 
     planar = case["mesh"] is None
     surface = unit_square() if planar else load_surface(case["mesh"])
+    if case["method"] == "open3d":
+        import open3d  # noqa: F401  (its import is not part of its memory use)
     baseline = _peak_rss_mb()
     if case["method"] == "surfwbn":
         start = time.perf_counter()

@@ -48,7 +48,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sample.add_argument("--eps", type=float, help="entropic regularisation relative to area/n (default 0.25)")
     sample.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sample.add_argument("--max-iter", type=int, help="cap on outer iterations (default 50)")
-    sample.add_argument("--quad-ratio", type=_ratio, help="sampling ratio n/m, e.g. 1/10 (the default)")
+    sample.add_argument("--quad-ratio", type=_ratio, help="sampling ratio n/m, e.g. 1/8 (the default)")
     sample.add_argument("--theta", type=float, help="barycentric step (default 0.8)")
     sample.add_argument("--png", type=Path, help="also write a PNG picture of the samples")
     sample.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")

@@ -2,7 +2,7 @@
 
 The entropic kernel exp(-C / eps) of a squared distance C decays like a Gaussian, so pairs
 farther apart than ``radius = cutoff * sqrt(eps)`` carry a kernel value below
-exp(-cutoff**2) of the kernel's peak (4.8e-6 at the default cutoff 3.5) and are dropped.
+exp(-cutoff**2) of the kernel's peak (1.2e-4 at the default cutoff 3) and are dropped.
 Each quadrature point keeps its nearest samples inside that radius in a fixed-width table,
 so memory is m * k, never n * m.
 

@@ -77,7 +77,7 @@ class SamplerConfig:
         Sampling ratio n / m (samples per quadrature point), at most 1/2.
     cutoff : float
         Neighbourhood radius in units of sqrt(eps_abs): pairs farther apart carry a kernel
-        value below exp(-cutoff**2) of the peak and are dropped (3.5 -> 4.8e-6).
+        value below exp(-cutoff**2) of the peak and are dropped (3 -> 1.2e-4).
     sinkhorn_tol : float
         Final L1 tolerance on the plan's sample marginal.
     sinkhorn_start_tol : float
@@ -102,8 +102,8 @@ class SamplerConfig:
     theta: float = 0.8
     max_iter: int = 50
     tol: float = 1e-4
-    quad_ratio: float = 1 / 10
-    cutoff: float = 3.5
+    quad_ratio: float = 1 / 8
+    cutoff: float = 3.0
     sinkhorn_tol: float = 1e-2
     sinkhorn_start_tol: float = 5e-2
     sinkhorn_max_iter: int = 100
