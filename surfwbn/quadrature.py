@@ -19,7 +19,11 @@ from scipy.spatial import cKDTree
 from ._validate import positive_int
 from .surface import RefinedSurface, Surface, principal_frame, refine
 
-__all__ = ["Quadrature", "surface_quadrature", "square_grid_quadrature", "quadrature_spacing"]
+__all__ = ["Quadrature", "surface_quadrature", "square_grid_quadrature", "quadrature_spacing", "PIECE_EDGE"]
+
+# Edge bound of the refinement pieces that are grouped into quadrature points, relative to
+# the quadrature spacing: each point gathers about five pieces.
+PIECE_EDGE = 0.85
 
 
 @dataclass(frozen=True)
@@ -131,8 +135,8 @@ def surface_quadrature(
     m : int
         Target number of points; the result has m within about 10 %.
     refined : RefinedSurface, optional
-        A refinement of ``surface`` with edges at most 0.7 quadrature spacings; built
-        here when not given (the sampler shares one with the projection).
+        A refinement of ``surface`` with edges at most ``PIECE_EDGE`` quadrature spacings;
+        built here when not given.
 
     Returns
     -------
@@ -160,7 +164,7 @@ def surface_quadrature(
     m = positive_int(m, "m")
     spacing = quadrature_spacing(surface.area, m)
     if refined is None:
-        refined = refine(surface, 0.7 * spacing)
+        refined = refine(surface, PIECE_EDGE * spacing)
     if len(refined.areas) < m:
         raise ValueError(f"the refinement has {len(refined.areas)} triangles, fewer than m = {m}")
     # the grid is laid in the surface's principal frame, so it turns with the surface

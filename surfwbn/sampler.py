@@ -35,7 +35,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ._validate import positive_float, positive_int, unit_interval
-from .cost import NeighbourTable, euclidean_cost, crease_corrected_cost, neighbour_count, neighbour_table
+from .cost import NeighbourTable, crease_corrected_cost, euclidean_cost, neighbour_count, neighbour_table
 from .projection import Projection, SurfaceProjector, build_projector, project
 from .quadrature import Quadrature, quadrature_spacing, surface_quadrature
 from .surface import Surface, principal_frame, refine
@@ -309,11 +309,10 @@ def prepare(surface: Surface, n: int, config: SamplerConfig | None = None) -> Sa
     n = positive_int(n, "n")
     m = int(np.ceil(n / config.quad_ratio))
     _check_memory(m, config)
-    spacing = quadrature_spacing(surface.area, m)
-    refined = refine(surface, 0.7 * spacing)
-    quadrature = surface_quadrature(surface, m, refined=refined)
+    quadrature = surface_quadrature(surface, m)
     # the projector needs pieces smaller than the sample spacing only, not the quadrature's
-    projector = build_projector(surface, refine(surface, 0.5 * quadrature_spacing(surface.area, n)))
+    pieces = refine(surface, 0.5 * quadrature_spacing(surface.area, n))
+    projector = build_projector(surface, pieces, candidates=4)
     if n > quadrature.size // 2:
         raise ValueError(
             f"n = {n} is too large for the quadrature ({quadrature.size} points at ratio "

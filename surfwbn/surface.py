@@ -232,7 +232,8 @@ def principal_frame(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray
     covariance = (centred * weights[:, None]).T @ centred
     _, vectors = np.linalg.eigh(covariance)
     axes = vectors[:, ::-1].T.copy()
-    skew = weights @ (centred @ axes.T) ** 3
+    local = centred @ axes.T
+    skew = weights @ (local * local * local)
     axes[skew < 0] *= -1
     if np.linalg.det(axes) < 0:
         axes[2] *= -1
