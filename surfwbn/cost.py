@@ -205,7 +205,7 @@ def euclidean_cost(
     return SparseCost(indices=table.indices, cost=cost, radius=float(radius))
 
 
-def crease_factor(cos_angle: np.ndarray, *, cap: float = 4.0) -> np.ndarray:
+def crease_factor(cos_angle: np.ndarray, *, cap: float = 2.0) -> np.ndarray:
     r"""Squared ratio of the path along the surface to the chord, across a sharp crease.
 
     Two points at equal distances a on either side of a sharp crease whose faces' normals
@@ -217,8 +217,9 @@ def crease_factor(cos_angle: np.ndarray, *, cap: float = 4.0) -> np.ndarray:
         g(\theta) = \frac{1}{\cos^2(\theta / 2)} = \frac{2}{1 + \cos\theta},
         \qquad g(0) = 1, \; g(\pi / 2) = 2,
 
-    capped at ``cap`` (reached at 120 degrees for the default 4), since nearly opposite
-    normals also meet on thin rounded parts, where the true ratio is near (pi / 2)^2.
+    capped at ``cap`` (reached at 90 degrees for the default 2): beyond a right angle the
+    normals more often belong to a rounded thin part or to two parts facing each other
+    across a gap than to one sharp crease, and a larger factor measured worse on both.
 
     Parameters
     ----------

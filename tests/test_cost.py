@@ -71,11 +71,12 @@ def test_crease_factor_is_path_over_chord_squared():
     from surfwbn.cost import crease_factor
 
     # theta = angle between the normals; interior angle of the crease is pi - theta
-    theta = np.array([0.0, 0.3, np.pi / 2, 2 * np.pi / 3, 0.9 * np.pi])
+    theta = np.array([0.0, 0.3, 1.2, np.pi / 2, 2 * np.pi / 3, 0.9 * np.pi])
     a = 0.7
     chord = 2 * a * np.cos(theta / 2)
-    expected = np.minimum((2 * a / chord) ** 2, 4.0)
+    expected = np.minimum((2 * a / chord) ** 2, 2.0)
     np.testing.assert_allclose(crease_factor(np.cos(theta)), expected, rtol=1e-12)
+    np.testing.assert_allclose(crease_factor(np.cos(theta), cap=4.0), np.minimum((2 * a / chord) ** 2, 4.0))
 
 
 def test_crease_correction_on_a_right_angle():
