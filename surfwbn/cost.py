@@ -3,12 +3,13 @@
 The entropic kernel exp(-C / eps) of a squared distance C decays like a Gaussian, so pairs
 farther apart than ``radius = cutoff * sqrt(eps)`` carry a kernel value below
 exp(-cutoff**2) of the kernel's peak (1.2e-4 at the default cutoff 3) and are dropped.
-Each quadrature point keeps its nearest samples inside that radius in a fixed-width table,
-so memory is m * k, never n * m.
+Every other pair is kept, row by row in compressed sparse row (CSR) order, so memory grows
+with the number of pairs within the radius (about 10 per quadrature point at the
+defaults), never with n * m.
 
-Samples move little between iterations, so the neighbour table is searched with a slightly
+Samples move little between iterations, so the neighbours are searched with a slightly
 larger radius and reused: while no sample has moved by more than the slack since the
-search, every pair within the cut-off radius is still in the table and only the costs are
+search, every pair within the cut-off radius is still among them and only the costs are
 recomputed.
 """
 
@@ -19,45 +20,52 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["NeighbourTable", "SparseCost", "neighbour_count", "neighbour_table", "euclidean_cost"]
+__all__ = [
+    "NeighbourTable",
+    "SparseCost",
+    "neighbour_count",
+    "neighbour_table",
+    "euclidean_cost",
+    "crease_factor",
+    "crease_corrected_cost",
+]
 
 
 @dataclass(frozen=True)
 class NeighbourTable:
-    """Nearby samples of each quadrature point, found by one KD-tree search.
+    """The samples near each quadrature point, found by one KD-tree search, in CSR order.
 
     Attributes
     ----------
-    indices : (m, k) int array
-        Sample index of each slot; unused slots hold 0 and are masked by ``valid``.
-    valid : (m, k) bool array
-        Slots that hold a sample.
-    gather : (m, k) int array
-        As ``indices`` but unused slots hold n, the index of a sentinel point appended
-        far away when costs are computed, so that they get a huge cost and a zero kernel
-        without any masking.
+    indptr : (m + 1,) int array
+        Row j (quadrature point j) holds pairs ``indptr[j]:indptr[j + 1]``; no row is empty.
+    indices : (n_pairs,) int array
+        Sample of each pair, nearest first within a row.
+    rows : (n_pairs,) int array
+        Quadrature point of each pair.
     anchors : (n, 3) float array
-        Sample positions at the search; the table stays complete for the cut-off radius
+        Sample positions at the search; the pairs stay complete for the cut-off radius
         while every sample is within ``slack`` of its anchor.
     search_radius : float
         Radius searched: cut-off radius plus slack.
     slack : float
-        How far samples may move before the table must be searched again.
-    truncated_rows : int
-        Rows whose k slots are all filled, so that a sample inside the search radius may
-        have been left out (the caller widens k when this is not small).
+        How far samples may move before the search must be repeated.
     """
 
+    indptr: np.ndarray
     indices: np.ndarray
-    valid: np.ndarray
-    gather: np.ndarray
+    rows: np.ndarray
     anchors: np.ndarray
     search_radius: float
     slack: float
-    truncated_rows: int
+
+    @property
+    def n_pairs(self) -> int:
+        """Number of pairs."""
+        return len(self.indices)
 
     def is_current(self, samples: np.ndarray) -> bool:
-        """Whether the table still holds every pair within the cut-off for ``samples``."""
+        """Whether the pairs still include every pair within the cut-off for ``samples``."""
         if samples.shape != self.anchors.shape:
             return False
         moved = np.einsum("ij,ij->i", samples - self.anchors, samples - self.anchors)
@@ -66,19 +74,19 @@ class NeighbourTable:
 
 @dataclass(frozen=True)
 class SparseCost:
-    """Squared distances from each quadrature point to its nearby samples.
+    """Squared distances of the pairs of a :class:`NeighbourTable`.
 
     Attributes
     ----------
-    indices : (m, k) int array
-        Sample index of each kept pair; padded entries hold 0.
-    cost : (m, k) float array
-        Squared distance of each kept pair; padded entries hold a huge value.
+    table : NeighbourTable
+        The pairs, in CSR order.
+    cost : (n_pairs,) float32 array
+        Cost of each pair.
     radius : float
         The cut-off distance.
     """
 
-    indices: np.ndarray
+    table: NeighbourTable
     cost: np.ndarray
     radius: float
 
@@ -88,8 +96,8 @@ class SparseCost:
         return int(np.count_nonzero(self.cost <= self.radius**2))
 
 
-def neighbour_count(radius: float, sample_density: float, *, margin: float = 1.3) -> int:
-    """Table width k that holds every sample within ``radius`` for an even layout.
+def neighbour_count(radius: float, sample_density: float, *, margin: float = 2.0) -> int:
+    """A first guess of the most samples any quadrature point has within ``radius``.
 
     Parameters
     ----------
@@ -103,7 +111,7 @@ def neighbour_count(radius: float, sample_density: float, *, margin: float = 1.3
     Returns
     -------
     int
-        At least 8.
+        At least 8; :func:`neighbour_table` widens it where needed.
     """
     expected = np.pi * radius**2 * sample_density
     return int(max(8, np.ceil(margin * expected)))
@@ -118,7 +126,7 @@ def neighbour_table(
     slack: float = 0.0,
     workers: int = -1,
 ) -> NeighbourTable:
-    """Search the samples within ``radius + slack`` of each quadrature point.
+    """All samples within ``radius + slack`` of each quadrature point.
 
     Parameters
     ----------
@@ -127,9 +135,11 @@ def neighbour_table(
     radius : float
         Cut-off radius of the cost.
     k : int
-        Table width (clipped to n).
+        First guess of the most neighbours of a point; the k-nearest query is repeated
+        with a 1.5 times larger k until no point has k neighbours inside the radius, so
+        that no pair is missed.
     slack : float
-        Extra search distance that lets the table be reused while samples move less.
+        Extra search distance that lets the pairs be reused while samples move less.
     workers : int
         Threads for the KD-tree query (-1: all cores).
 
@@ -139,36 +149,56 @@ def neighbour_table(
         Every quadrature point keeps at least its nearest sample, even beyond the radius,
         so that it can always send its mass somewhere.
     """
-    k = int(min(k, len(samples)))
+    n = len(samples)
     search = radius + slack
     tree = cKDTree(samples)
-    distance, index = tree.query(quad_points, k=k, distance_upper_bound=search, workers=workers)
-    distance = distance.reshape(len(quad_points), k)
-    index = index.reshape(len(quad_points), k)
+    k = int(min(max(k, 1), n))
+    while True:
+        distance, index = tree.query(quad_points, k=k, distance_upper_bound=search, workers=workers)
+        distance = distance.reshape(len(quad_points), k)
+        index = index.reshape(len(quad_points), k)
+        if k >= n or not np.isfinite(distance[:, -1]).any():
+            break
+        k = int(min(np.ceil(1.5 * k), n))
     empty = ~np.isfinite(distance[:, 0])
     if empty.any():
         _, nearest = tree.query(quad_points[empty], k=1, workers=workers)
         index[empty, 0] = nearest
         distance[empty, 0] = 0.0
     valid = np.isfinite(distance)
-    gather = np.where(valid, index, len(samples)).astype(np.int32)
-    index[~valid] = 0
-    truncated = int(np.count_nonzero(valid[:, -1])) if k < len(samples) else 0
+    counts = valid.sum(axis=1)
+    index_type = np.int32 if counts.sum() < np.iinfo(np.int32).max else np.int64
     return NeighbourTable(
-        indices=index.astype(np.int32),
-        valid=valid,
-        gather=gather,
+        indptr=np.concatenate([[0], np.cumsum(counts)]).astype(index_type),
+        indices=index[valid].astype(np.int32),
+        rows=np.repeat(np.arange(len(quad_points), dtype=np.int32), counts),
         anchors=np.array(samples, dtype=np.float64),
         search_radius=float(search),
         slack=float(slack),
-        truncated_rows=truncated,
     )
+
+
+def _pair_dot(table: NeighbourTable, sample_values: np.ndarray, quad_values: np.ndarray, *, difference: bool):
+    # per pair, sum over axes of (s - q)^2 or s * q, in float32, one contiguous axis at a
+    # time (several times faster than gathering (n_pairs, 3) rows)
+    total = np.zeros(table.n_pairs, dtype=np.float32)
+    sample_axes = np.ascontiguousarray(sample_values.T, dtype=np.float32)
+    quad_axes = np.ascontiguousarray(quad_values.T, dtype=np.float32)
+    for sample_axis, quad_axis in zip(sample_axes, quad_axes, strict=True):
+        term = np.take(sample_axis, table.indices)
+        if difference:
+            term -= np.take(quad_axis, table.rows)
+            term *= term
+        else:
+            term *= np.take(quad_axis, table.rows)
+        total += term
+    return total
 
 
 def euclidean_cost(
     table: NeighbourTable, samples: np.ndarray, quad_points: np.ndarray, radius: float
 ) -> SparseCost:
-    """Squared Euclidean costs on the pairs of a neighbour table.
+    """Squared Euclidean costs of the pairs of a neighbour table.
 
     Parameters
     ----------
@@ -180,29 +210,20 @@ def euclidean_cost(
         Quadrature points y_j.
     radius : float
         Cut-off radius the table was searched for. Pairs between the cut-off and the
-        search radius are kept (their kernel is below exp(-cutoff**2) anyway); unused
-        slots get the cost of a point 1e6 domain sizes away, which no kernel survives.
+        search radius are kept: their kernel is below exp(-cutoff**2) anyway.
 
     Returns
     -------
     SparseCost
-        Costs in float32 (relative precision 6e-8 is far below the kernel's tolerance).
+        Costs in float32 (relative precision 6e-8, far below the kernel's tolerance).
     """
-    # differences are taken in float32 after moving the origin onto the surface, so that a
-    # mesh far from the coordinate origin keeps its precision; axis by axis, which is
-    # several times faster than broadcasting (m, k, 3) arrays
+    # float32 differences after moving the origin onto the surface, so that a mesh far
+    # from the coordinate origin keeps its precision
     origin = quad_points[0]
-    extent = float(np.ptp(quad_points, axis=0).max()) + (radius if np.isfinite(radius) else 0.0)
-    sentinel = origin + 1e6 * max(extent, np.finfo(np.float32).tiny)
-    local_samples = (np.vstack([samples, sentinel]) - origin).astype(np.float32)
+    local_samples = (samples - origin).astype(np.float32)
     local_quad = (quad_points - origin).astype(np.float32)
-    cost = np.zeros(table.gather.shape, dtype=np.float32)
-    for axis in range(3):
-        offset = local_samples[:, axis][table.gather]
-        offset -= local_quad[:, axis, None]
-        offset *= offset
-        cost += offset
-    return SparseCost(indices=table.indices, cost=cost, radius=float(radius))
+    cost = _pair_dot(table, local_samples, local_quad, difference=True)
+    return SparseCost(table=table, cost=cost, radius=float(radius))
 
 
 def crease_factor(cos_angle: np.ndarray, *, cap: float = 2.0) -> np.ndarray:
@@ -238,7 +259,7 @@ def crease_factor(cos_angle: np.ndarray, *, cap: float = 2.0) -> np.ndarray:
 
 
 def crease_corrected_cost(
-    cost: SparseCost, table: NeighbourTable, sample_normals: np.ndarray, quad_normals: np.ndarray
+    cost: SparseCost, sample_normals: np.ndarray, quad_normals: np.ndarray
 ) -> SparseCost:
     """Stretch squared chord lengths towards squared distances along the surface.
 
@@ -252,8 +273,7 @@ def crease_corrected_cost(
     Parameters
     ----------
     cost : SparseCost
-        Squared Euclidean costs on ``table``.
-    table : NeighbourTable
+        Squared Euclidean costs.
     sample_normals : (n, 3) float array
         Unit normals at the samples.
     quad_normals : (m, 3) float array
@@ -263,11 +283,7 @@ def crease_corrected_cost(
     -------
     SparseCost
     """
-    padded = np.vstack([sample_normals, [0.0, 0.0, 1.0]]).astype(np.float32)
-    quad = quad_normals.astype(np.float32)
-    cosine = np.zeros(table.gather.shape, dtype=np.float32)
-    for axis in range(3):
-        component = padded[:, axis][table.gather]
-        component *= quad[:, axis, None]
-        cosine += component
-    return SparseCost(indices=cost.indices, cost=cost.cost * crease_factor(cosine), radius=cost.radius)
+    cosine = _pair_dot(
+        cost.table, sample_normals.astype(np.float32), quad_normals.astype(np.float32), difference=False
+    )
+    return SparseCost(table=cost.table, cost=cost.cost * crease_factor(cosine), radius=cost.radius)

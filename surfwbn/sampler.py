@@ -266,15 +266,15 @@ class SampleResult:
         return values
 
 
-# bytes per quadrature point: neighbour table slots (index, cost, kernel, temporaries) and
-# the refinement pieces behind it
-_BYTES_PER_SLOT = 40
+# bytes per quadrature point: its neighbour pairs (sample, row, cost, kernel, temporaries)
+# and the refinement pieces behind it
+_BYTES_PER_PAIR = 40
 _BYTES_PER_POINT = 400
 
 
 def _check_memory(m: int, config: SamplerConfig) -> None:
-    slots = neighbour_count(config.cutoff * (1 + config.neighbour_slack) * np.sqrt(config.eps), 1.0)
-    need = m * (slots * _BYTES_PER_SLOT + _BYTES_PER_POINT)
+    pairs = neighbour_count(config.cutoff * (1 + config.neighbour_slack) * np.sqrt(config.eps), 1.0)
+    need = m * (pairs * _BYTES_PER_PAIR + _BYTES_PER_POINT)
     try:
         available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
@@ -403,20 +403,10 @@ def _sinkhorn_tol(config: SamplerConfig, iteration: int) -> float:
     return max(config.sinkhorn_tol, config.sinkhorn_start_tol * ratio**iteration)
 
 
-def _search_neighbours(
-    problem: SamplingProblem, points: np.ndarray, previous: NeighbourTable | None
-) -> NeighbourTable:
-    # widen the table until almost no row is full (a full row may have dropped a pair)
+def _search_neighbours(problem: SamplingProblem, points: np.ndarray) -> NeighbourTable:
     slack = problem.config.neighbour_slack * problem.radius
-    density = problem.n / problem.surface.area
-    width = neighbour_count(problem.radius + slack, density)
-    if previous is not None:
-        width = max(width, previous.indices.shape[1])
-    while True:
-        table = neighbour_table(points, problem.quadrature.points, problem.radius, width, slack=slack)
-        if table.truncated_rows <= 0.01 * problem.quadrature.size or width >= problem.n:
-            return table
-        width = int(np.ceil(width * 1.5))
+    width = neighbour_count(problem.radius + slack, problem.n / problem.surface.area)
+    return neighbour_table(points, problem.quadrature.points, problem.radius, width, slack=slack)
 
 
 def _keep_apart(projection: Projection, state: SamplerState, spacing: float) -> tuple[np.ndarray, np.ndarray]:
@@ -458,11 +448,11 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
     quadrature = problem.quadrature
     table = state.neighbours
     if table is None or not table.is_current(state.points):
-        table = _search_neighbours(problem, state.points, table)
+        table = _search_neighbours(problem, state.points)
     cost = euclidean_cost(table, state.points, quadrature.points, problem.radius)
     if config.crease_correction and not problem.surface.planar_square:
         sample_normals = problem.surface.face_normals[state.face_index]
-        cost = crease_corrected_cost(cost, table, sample_normals, quadrature.normals)
+        cost = crease_corrected_cost(cost, sample_normals, quadrature.normals)
     plan = sinkhorn(
         cost,
         problem.sample_masses,

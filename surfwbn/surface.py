@@ -176,9 +176,9 @@ def refine(surface: Surface, max_edge: float) -> RefinedSurface:
 
     Examples
     --------
-    >>> r = refine(unit_square(), 0.25)
-    >>> len(r.areas), float(r.areas.sum())
-    (50, 1.0)
+    >>> r = refine(unit_square(), 0.25)  # diagonal sqrt(2): k = 6, 36 pieces a triangle
+    >>> len(r.areas), round(float(r.areas.sum()), 12)
+    (72, 1.0)
     """
     corners = surface.vertices[surface.faces]
     edge1 = corners[:, 1] - corners[:, 0]

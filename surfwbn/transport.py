@@ -39,8 +39,8 @@ class TransportPlan:
     Attributes
     ----------
     kernel : (m, n) scipy.sparse.csr_matrix
-        Stabilised kernel K (float32), one row per quadrature point, in the slot order of
-        the cost table.
+        Stabilised kernel K (float32), one row per quadrature point, with the pairs of the
+        cost in their order.
     row_scale : (m,) float array
         Scaling v of the quadrature points.
     column_scale : (n,) float array
@@ -72,11 +72,13 @@ class TransportPlan:
 
     @property
     def values(self) -> np.ndarray:
-        """Plan entries P_jk as an (m, k) table in the cost table's slot order (float64)."""
-        m = self.kernel.shape[0]
-        table = self.kernel.data.reshape(m, -1).astype(np.float64)
-        columns = self.kernel.indices.reshape(m, -1)
-        return table * self.row_scale[:, None] * self.column_scale[columns]
+        """Plan entries P_jk of the cost's pairs, in its CSR order, shape (n_pairs,) float64."""
+        rows = np.repeat(np.arange(self.kernel.shape[0]), np.diff(self.kernel.indptr))
+        return (
+            self.kernel.data.astype(np.float64)
+            * self.row_scale[rows]
+            * self.column_scale[self.kernel.indices]
+        )
 
     def sample_marginal(self) -> np.ndarray:
         """Mass received by each sample, P^T 1, shape (n,)."""
@@ -98,19 +100,21 @@ class TransportPlan:
 
 
 def _quad_ctransform(
-    cost_over_eps: np.ndarray, f_over_eps: np.ndarray, log_b: np.ndarray
+    cost_over_eps: np.ndarray, f_over_eps: np.ndarray, log_b: np.ndarray, indptr: np.ndarray, rows: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Exact projection onto the quadrature marginal (a c-transform in the log domain).
 
-    Returns g / eps with g_j = eps log b_j - eps log sum_k exp((f_k - C_jk) / eps), and the
-    kernel table exp((f_k + g_j - C_jk) / eps), whose rows then sum to b_j exactly. One exp
-    per entry, shifted by the row maximum so nothing overflows.
+    On pairs in CSR order (no empty row), returns g / eps with
+    g_j = eps log b_j - eps log sum_k exp((f_k - C_jk) / eps), and the kernel
+    exp((f_k + g_j - C_jk) / eps) of every pair, whose rows then sum to b_j exactly. One
+    exp per pair, shifted by the row maximum so nothing overflows.
     """
     logits = f_over_eps - cost_over_eps
-    row_max = logits.max(axis=1)
-    kernel = np.exp(logits - row_max[:, None])
-    row_sum = kernel.sum(axis=1, dtype=np.float64)
-    kernel *= (np.exp(log_b) / row_sum).astype(kernel.dtype)[:, None]
+    starts = indptr[:-1]
+    row_max = np.maximum.reduceat(logits, starts)
+    kernel = np.exp(logits - row_max[rows])
+    row_sum = np.add.reduceat(kernel, starts, dtype=np.float64)
+    kernel *= (np.exp(log_b) / row_sum).astype(kernel.dtype)[rows]
     return log_b - row_max - np.log(row_sum), kernel
 
 
@@ -129,8 +133,7 @@ def sinkhorn(
     Parameters
     ----------
     cost : SparseCost
-        Costs C_jk for the kept pairs, (m, k) table (float32); padded slots hold a cost
-        so large that their kernel is 0.
+        Costs C_jk of the kept pairs (float32), in CSR order.
     sample_masses : (n,) float array
         Target sample marginal a (sums to 1).
     quad_masses : (m,) float array
@@ -161,23 +164,23 @@ def sinkhorn(
     >>> rng = np.random.default_rng(0)
     >>> x, y = rng.random((5, 3)), rng.random((40, 3))
     >>> c = euclidean_cost(neighbour_table(x, y, np.inf, 5), x, y, np.inf)
+    >>> c.table.n_pairs
+    200
     >>> plan = sinkhorn(c, np.full(5, 0.2), np.full(40, 1 / 40), eps=0.05, tol=1e-6)
     >>> bool(np.allclose(plan.sample_marginal(), 0.2, atol=1e-6))
     True
     """
-    indices, table_cost = cost.indices, cost.cost
-    m, k = indices.shape
-    n = len(sample_masses)
+    table = cost.table
+    m, n = len(table.indptr) - 1, len(sample_masses)
     f = np.zeros(n) if sample_potential is None else np.array(sample_potential, dtype=np.float64)
     log_b = np.log(quad_masses)
-    cost_over_eps = (table_cost / np.float32(eps)).astype(np.float32)
-    flat_indices = indices.ravel()
-    indptr = np.arange(0, m * k + 1, k)
+    cost_over_eps = (cost.cost / np.float32(eps)).astype(np.float32)
 
     def absorb_kernel(f: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
         # float32 halves the memory traffic of the exp and the matvecs; potentials stay float64
-        g_over_eps, values = _quad_ctransform(cost_over_eps, (f / eps).astype(np.float32)[indices], log_b)
-        kernel = sp.csr_matrix((values.ravel(), flat_indices, indptr), shape=(m, n))
+        f_over_eps = (f / eps).astype(np.float32)[table.indices]
+        g_over_eps, values = _quad_ctransform(cost_over_eps, f_over_eps, log_b, table.indptr, table.rows)
+        kernel = sp.csr_matrix((values, table.indices, table.indptr), shape=(m, n))
         return eps * g_over_eps, kernel
 
     g, kernel = absorb_kernel(f)
@@ -207,8 +210,7 @@ def sinkhorn(
             u = np.ones(n, dtype=np.float32)
             v = np.ones(m, dtype=np.float32)
 
-    # padded slots have a zero kernel and a huge finite cost: their product is 0
-    weighted = sp.csr_matrix((kernel.data * table_cost.ravel(), flat_indices, indptr), shape=(m, n))
+    weighted = sp.csr_matrix((kernel.data * cost.cost, table.indices, table.indptr), shape=(m, n))
     transport_cost = float(np.dot(v.astype(np.float64), weighted @ u))
     return TransportPlan(
         kernel=kernel,

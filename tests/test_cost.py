@@ -1,7 +1,13 @@
 import numpy as np
 import pytest
 
-from surfwbn.cost import euclidean_cost, neighbour_count, neighbour_table
+from surfwbn.cost import (
+    crease_corrected_cost,
+    crease_factor,
+    euclidean_cost,
+    neighbour_count,
+    neighbour_table,
+)
 
 
 @pytest.fixture()
@@ -10,40 +16,39 @@ def clouds():
     return rng.random((200, 3)), rng.random((3000, 3))
 
 
-def test_table_holds_every_pair_within_the_radius(clouds):
+def _kept(cost, shape):
+    kept = np.zeros(shape, dtype=bool)
+    kept[cost.table.rows, cost.table.indices] = True
+    return kept
+
+
+def test_every_pair_within_the_radius_is_kept_with_its_cost(clouds):
     samples, quad = clouds
     radius = 0.15
-    width = neighbour_count(radius, 200 / 1.0, margin=3.0)
-    table = neighbour_table(samples, quad, radius, width)
+    # a first guess far too small: the search widens until nothing is missed
+    table = neighbour_table(samples, quad, radius, 2)
     cost = euclidean_cost(table, samples, quad, radius)
     dense = ((quad[:, None, :] - samples[None, :, :]) ** 2).sum(-1)
     inside = dense <= radius**2
-    kept = np.zeros_like(inside)
-    rows = np.repeat(np.arange(len(quad)), cost.indices.shape[1])
-    finite = table.valid.ravel()
-    kept[rows[finite], cost.indices.ravel()[finite]] = True
-    # every pair inside the radius is kept with its exact squared distance
+    kept = _kept(cost, dense.shape)
     assert np.all(kept[inside])
-    np.testing.assert_allclose(
-        cost.cost[table.valid], dense[rows[finite], cost.indices.ravel()[finite]], rtol=1e-5
-    )
-    # beyond the radius only each row's nearest sample is kept; unused slots cost far more
-    assert np.all(table.valid[:, 0])
+    np.testing.assert_allclose(cost.cost, dense[table.rows, table.indices], rtol=1e-5)
+    # beyond the radius only a row's nearest sample, and only for rows with none inside
     outside_kept = kept & ~inside
     assert np.all(outside_kept.sum(axis=1) <= 1)
-    assert cost.cost[~table.valid].min() > 1e6 * dense.max()
-    assert table.truncated_rows == 0
+    assert np.all(~outside_kept.any(axis=1) | ~inside.any(axis=1))
+    # CSR layout: rows sorted, none empty, nearest first
+    assert np.all(np.diff(table.rows) >= 0) and np.all(np.diff(table.indptr) >= 1)
+    np.testing.assert_array_equal(table.indices[table.indptr[:-1]], dense.argmin(axis=1))
     assert cost.n_pairs == int(inside.sum())
 
 
 def test_rows_with_no_sample_in_range_keep_the_nearest(clouds):
     samples, quad = clouds
     table = neighbour_table(samples, quad, 1e-6, 8)
-    cost = euclidean_cost(table, samples, quad, 1e-6)
+    assert table.n_pairs == len(quad)
     nearest = ((quad[:, None, :] - samples[None]) ** 2).sum(-1).argmin(axis=1)
-    np.testing.assert_array_equal(cost.indices[:, 0], nearest)
-    assert not table.valid[:, 1:].any()
-    assert cost.cost[:, 1:].min() > 1e6
+    np.testing.assert_array_equal(table.indices, nearest)
 
 
 def test_reuse_is_allowed_only_within_the_slack(clouds):
@@ -53,23 +58,20 @@ def test_reuse_is_allowed_only_within_the_slack(clouds):
     moved = samples.copy()
     moved[7, 0] += 0.03
     assert not table.is_current(moved)
-    # a reused table still holds every pair within the cut-off after a small move
+    # a reused table still holds every pair within the cut-off after small moves
     shifted = samples + np.random.default_rng(1).normal(scale=0.005, size=samples.shape)
     assert table.is_current(shifted)
     cost = euclidean_cost(table, shifted, quad, 0.1)
     dense = ((quad[:, None, :] - shifted[None]) ** 2).sum(-1)
-    assert cost.n_pairs >= int((dense <= 0.01).sum())
+    assert np.all(_kept(cost, dense.shape)[dense <= 0.01])
 
 
-def test_truncation_is_reported(clouds):
-    samples, quad = clouds
-    table = neighbour_table(samples, quad, 0.5, 4)
-    assert table.truncated_rows > 0.9 * len(quad)
+def test_first_guess_of_the_count_follows_the_density():
+    assert neighbour_count(1.0, 10.0) == int(np.ceil(2.0 * np.pi * 10))
+    assert neighbour_count(1e-3, 1.0) == 8
 
 
 def test_crease_factor_is_path_over_chord_squared():
-    from surfwbn.cost import crease_factor
-
     # theta = angle between the normals; interior angle of the crease is pi - theta
     theta = np.array([0.0, 0.3, 1.2, np.pi / 2, 2 * np.pi / 3, 0.9 * np.pi])
     a = 0.7
@@ -81,13 +83,11 @@ def test_crease_factor_is_path_over_chord_squared():
 
 def test_crease_correction_on_a_right_angle():
     # the quadrature point is on the other face of a 90-degree crease along the x axis
-    from surfwbn.cost import crease_corrected_cost
-
     samples = np.array([[0.0, 0.5, 0.0]])  # on the face z = 0 (normal +z)
     quad = np.array([[0.0, 0.0, -0.5], [0.0, 0.9, 0.0]])  # on the face y = 0 (normal -y), same face
     table = neighbour_table(samples, quad, np.inf, 1)
     cost = euclidean_cost(table, samples, quad, np.inf)
     corrected = crease_corrected_cost(
-        cost, table, np.array([[0.0, 0.0, 1.0]]), np.array([[0, -1.0, 0], [0, 0, 1.0]])
+        cost, np.array([[0.0, 0.0, 1.0]]), np.array([[0, -1.0, 0], [0, 0, 1.0]])
     )
-    np.testing.assert_allclose(corrected.cost[:, 0], [1.0, 0.16], rtol=1e-6)  # path 0.5 + 0.5; flat 0.4
+    np.testing.assert_allclose(corrected.cost, [1.0, 0.16], rtol=1e-6)  # path 0.5 + 0.5; flat 0.4
