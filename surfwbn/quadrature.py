@@ -19,7 +19,14 @@ from scipy.spatial import cKDTree
 from ._validate import positive_int
 from .surface import RefinedSurface, Surface, principal_frame, refine
 
-__all__ = ["Quadrature", "surface_quadrature", "square_grid_quadrature", "quadrature_spacing", "PIECE_EDGE"]
+__all__ = [
+    "Quadrature",
+    "surface_quadrature",
+    "square_grid_quadrature",
+    "quadrature_spacing",
+    "cluster_sums",
+    "PIECE_EDGE",
+]
 
 # Edge bound of the refinement pieces that are grouped into quadrature points, relative to
 # the quadrature spacing: each point gathers about five pieces.
@@ -95,12 +102,34 @@ def _cluster_by_grid(local: np.ndarray, normals: np.ndarray, areas: np.ndarray, 
     keys = cells[:, 0] + extent[0] * (cells[:, 1] + extent[1] * cells[:, 2])
     _, cluster = np.unique(keys, return_inverse=True)
     cluster = cluster.ravel()
-    mean_normal = np.column_stack(
-        [np.bincount(cluster, weights=areas * normals[:, axis]) for axis in range(3)]
-    )
+    mean_normal = cluster_sums(cluster, areas, normals, int(cluster.max()) + 1)
     back = np.einsum("ij,ij->i", normals, mean_normal[cluster]) < 0
     _, cluster = np.unique(2 * cluster + back, return_inverse=True)
     return cluster.ravel()
+
+
+def cluster_sums(labels: np.ndarray, weights: np.ndarray, values: np.ndarray, count: int) -> np.ndarray:
+    """Weighted sums of rows per cluster: ``out[c] = sum(weights[i] * values[i] for labels[i] == c)``.
+
+    Parameters
+    ----------
+    labels : (p,) int array
+        Cluster of each row, in [0, count).
+    weights : (p,) float array
+    values : (p, d) float array
+    count : int
+        Number of clusters.
+
+    Returns
+    -------
+    (count, d) float array
+    """
+    return np.column_stack(
+        [
+            np.bincount(labels, weights=weights * values[:, axis], minlength=count)
+            for axis in range(values.shape[1])
+        ]
+    )
 
 
 def _merge(
@@ -108,18 +137,9 @@ def _merge(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     count = int(cluster.max()) + 1
     mass = np.bincount(cluster, weights=refined.areas, minlength=count)
-
-    def weighted_sum(values: np.ndarray) -> np.ndarray:
-        return np.column_stack(
-            [
-                np.bincount(cluster, weights=refined.areas * values[:, axis], minlength=count)
-                for axis in range(3)
-            ]
-        )
-
     keep = mass > 0
-    points = weighted_sum(refined.centroids)[keep] / mass[keep, None]
-    normals = weighted_sum(piece_normals)[keep]
+    points = cluster_sums(cluster, refined.areas, refined.centroids, count)[keep] / mass[keep, None]
+    normals = cluster_sums(cluster, refined.areas, piece_normals, count)[keep]
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), np.finfo(float).tiny)
     return points, mass[keep], normals
 

@@ -37,7 +37,7 @@ from scipy.spatial import cKDTree
 from ._validate import positive_float, positive_int, unit_interval
 from .cost import NeighbourTable, crease_corrected_cost, euclidean_cost, neighbour_count, neighbour_table
 from .projection import Projection, SurfaceProjector, build_projector, project
-from .quadrature import Quadrature, quadrature_spacing, surface_quadrature
+from .quadrature import Quadrature, cluster_sums, quadrature_spacing, surface_quadrature
 from .surface import Surface, principal_frame, refine
 from .transport import sinkhorn
 
@@ -345,13 +345,10 @@ def _lloyd_step(points: np.ndarray, quadrature: Quadrature) -> np.ndarray:
     # move each point to the mass centroid of its Voronoi cell in the quadrature
     _, owner = cKDTree(points).query(quadrature.points, k=1, workers=-1)
     mass = np.bincount(owner, weights=quadrature.masses, minlength=len(points))
-    moved = points.copy()
+    total = cluster_sums(owner, quadrature.masses, quadrature.points, len(points))
     has_mass = mass > 0
-    for axis in range(3):
-        total = np.bincount(
-            owner, weights=quadrature.masses * quadrature.points[:, axis], minlength=len(points)
-        )
-        moved[has_mass, axis] = total[has_mass] / mass[has_mass]
+    moved = points.copy()
+    moved[has_mass] = total[has_mass] / mass[has_mass, None]
     return moved
 
 
