@@ -56,8 +56,7 @@ class Projection:
     distance : (n,) float array
         Distance moved by each point.
     on_boundary : (n,) bool array
-        Points that landed on an edge or corner of their face (not its interior): only
-        these can land exactly on top of each other.
+        Points that landed on an edge or corner of their face rather than its interior.
     """
 
     points: np.ndarray

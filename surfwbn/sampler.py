@@ -36,7 +36,7 @@ from scipy.spatial import cKDTree
 
 from ._validate import positive_float, positive_int, unit_interval
 from .cost import NeighbourTable, crease_corrected_cost, euclidean_cost, neighbour_count, neighbour_table
-from .projection import Projection, SurfaceProjector, build_projector, project
+from .projection import SurfaceProjector, build_projector, project
 from .quadrature import Quadrature, cluster_sums, quadrature_spacing, surface_quadrature
 from .surface import Surface, principal_frame, refine
 from .transport import sinkhorn
@@ -406,28 +406,6 @@ def _search_neighbours(problem: SamplingProblem, points: np.ndarray) -> Neighbou
     return neighbour_table(points, problem.quadrature.points, problem.radius, width, slack=slack)
 
 
-def _keep_apart(projection: Projection, state: SamplerState, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """Undo the move of samples that the projection put on top of another sample.
-
-    Points outside a concave vertex or crease all project onto it, so two samples can land
-    on the same point, and coincident samples never separate again (their plans are
-    identical). Only points projected onto an edge or a corner can coincide; each of those
-    that lands within 1e-3 spacings of another keeps its previous position instead.
-    """
-    points, faces = projection.points, projection.face_index
-    snapped = np.flatnonzero(projection.on_boundary)
-    if len(snapped) < 2:
-        return points, faces
-    pairs = cKDTree(points[snapped]).query_pairs(1e-3 * spacing, output_type="ndarray")
-    if len(pairs) == 0:
-        return points, faces
-    stay = snapped[np.unique(pairs[:, 1])]
-    points, faces = points.copy(), faces.copy()
-    points[stay] = state.points[stay]
-    faces[stay] = state.face_index[stay]
-    return points, faces
-
-
 def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
     """One outer iteration: transport plan, barycentric update, projection.
 
@@ -466,13 +444,12 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
     target[moved] = weighted[moved] / received[moved, None]
     theta = config.theta
     projection = project(problem.projector, (1 - theta) * state.points + theta * target)
-    points, faces = _keep_apart(projection, state, problem.hex_spacing)
     energy = plan.cost / (problem.surface.area / problem.n)
     history = state.energy_history + (energy,)
     converged = len(history) > 1 and abs(history[-1] - history[-2]) <= config.tol * abs(history[-1])
     return SamplerState(
-        points=points,
-        face_index=faces,
+        points=projection.points,
+        face_index=projection.face_index,
         sample_potential=plan.sample_potential,
         neighbours=table,
         iteration=state.iteration + 1,
