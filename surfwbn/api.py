@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
+from .classes import class_spec
 from .io import load_surface
 from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
 from .surface import Surface
@@ -15,21 +16,33 @@ __all__ = ["sample"]
 
 def sample(
     surface: Surface | str | os.PathLike,
-    n: int,
+    n: int | Sequence[int],
     *,
+    combos: str | Sequence[Sequence[int]] = "union",
+    weights: Sequence[float] | None = None,
+    random_weights: bool = False,
     config: SamplerConfig | None = None,
     seed: SeedLike = None,
     callback: Callable[[SamplerState], None] | None = None,
     **settings: float | int,
 ) -> SampleResult:
-    """Put exactly ``n`` blue-noise samples on a surface.
+    """Put exactly ``n`` blue-noise samples on a surface, in one or several classes.
 
     Parameters
     ----------
     surface : Surface, str or path-like
         A surface, or the path of a mesh file (OBJ, PLY, STL, OFF, GLB).
-    n : int
-        Number of samples.
+    n : int or sequence of int
+        Number of samples, or samples per class: each class and the union of the
+        combined classes are blue noise at once (Qin et al. 2017, Section 3.2).
+    combos : str or sequence
+        Combined classes: ``"union"`` (default), ``"all"`` subsets, ``"none"``, or a list
+        such as ``"0+1,1+2"`` (see :func:`surfwbn.classes.parse_combos`).
+    weights : sequence of float, optional
+        Weight of each measure, classes first then combos; normalised. The paper's
+        defaults (e.g. (1, 1, 2) / 4 for two classes and their union) when omitted.
+    random_weights : bool
+        Random factors r_i on the weights at each iteration (Eq. 16).
     config : SamplerConfig, optional
         Sampler settings; defaults to ``SamplerConfig()``.
     seed : None, int or numpy.random.Generator
@@ -42,7 +55,7 @@ def sample(
     Returns
     -------
     SampleResult
-        Points, normals, face indices, energy history and the settings used.
+        Points, normals, face indices, classes, energy history and the settings used.
 
     Examples
     --------
@@ -50,13 +63,17 @@ def sample(
     >>> result = surfwbn.sample(surfwbn.unit_square(), 64, seed=0, max_iter=5)
     >>> result.points.shape
     (64, 3)
+    >>> two = surfwbn.sample(surfwbn.unit_square(), [40, 20], seed=0, max_iter=5)
+    >>> [int((two.classes == c).sum()) for c in (0, 1)]
+    [40, 20]
     """
-    if not isinstance(surface, Surface):
-        surface = load_surface(surface)
+    spec = class_spec(n, combos=combos, weights=weights, random_weights=random_weights)
     config = config or SamplerConfig()
     if settings:
         unknown = sorted(set(settings) - {field.name for field in dataclasses.fields(SamplerConfig)})
         if unknown:
             raise TypeError(f"unknown sampler setting(s): {', '.join(unknown)}")
         config = dataclasses.replace(config, **settings)
-    return sample_surface(surface, n, config, seed=seed, callback=callback)
+    if not isinstance(surface, Surface):
+        surface = load_surface(surface)
+    return sample_surface(surface, spec, config, seed=seed, callback=callback)

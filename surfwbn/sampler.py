@@ -28,13 +28,14 @@ import dataclasses
 import logging
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ._validate import positive_float, positive_int, unit_interval
+from .classes import ClassSpec, Measure, build_measures, class_spec
 from .cost import NeighbourTable, crease_corrected_cost, euclidean_cost, neighbour_count, neighbour_table
 from .projection import SurfaceProjector, build_projector, project
 from .quadrature import Quadrature, cluster_sums, quadrature_spacing, surface_quadrature
@@ -140,34 +141,34 @@ class SamplingProblem:
     ----------
     surface : Surface
     quadrature : Quadrature
-        Discretised target measure (Y, q).
+        The shared discretisation (Y, area masses) of the surface.
     projector : SurfaceProjector
         Closest-point search on the surface.
-    sample_masses : (n,) float array
-        Mass of each sample, 1/n.
-    eps : float
-        Absolute entropic regularisation (squared length).
-    radius : float
-        Cost neighbourhood radius (length).
+    spec : ClassSpec
+        Classes, combined classes and weights.
+    measures : tuple of Measure
+        One per class and combined class: its samples, masses, target and eps.
+    classes : (N,) int array
+        Class of each sample.
     config : SamplerConfig
     """
 
     surface: Surface
     quadrature: Quadrature
     projector: SurfaceProjector
-    sample_masses: np.ndarray
-    eps: float
-    radius: float
+    spec: ClassSpec
+    measures: tuple[Measure, ...]
+    classes: np.ndarray
     config: SamplerConfig
 
     @property
     def n(self) -> int:
-        """Number of samples."""
-        return len(self.sample_masses)
+        """Number of samples of all classes."""
+        return len(self.classes)
 
     @property
     def hex_spacing(self) -> float:
-        """Nearest-neighbour distance of a hexagonal layout of n points on the area."""
+        """Nearest-neighbour distance of a hexagonal layout of all samples on the area."""
         return float(np.sqrt(2 * self.surface.area / (np.sqrt(3) * self.n)))
 
 
@@ -177,31 +178,36 @@ class SamplerState:
 
     Attributes
     ----------
-    points : (n, 3) float array
+    points : (N, 3) float array
         Sample positions, on the surface.
-    face_index : (n,) int array
+    face_index : (N,) int array
         Face (of ``Surface.faces``) under each sample.
-    sample_potential : (n,) float array
-        Sinkhorn potential f, the warm start of the next solve.
-    neighbours : NeighbourTable or None
-        The last neighbour search, reused while the samples stay within its slack.
+    potentials : tuple of float arrays
+        Per measure, the Sinkhorn potential f of its samples: the warm start of the next
+        solve (None before the first).
+    neighbours : tuple of NeighbourTable or None
+        Per measure, the last neighbour search, reused while the samples stay within its
+        slack.
+    random_key : int
+        Seeds the random weights r_i of each iteration (Eq. 16) when they are used.
     iteration : int
         Outer iterations done.
     energy_history : tuple of float
-        Transport energy <D, P> after each iteration, over the area per sample
-        (dimensionless).
+        Weighted transport energy sum_i lambda_i <D_i, P_i> / (area / n_i) after each
+        iteration (dimensionless).
     marginal_error : float
-        L1 sample-marginal error of the last plan.
+        Largest L1 sample-marginal error of the last plans.
     sinkhorn_iterations : int
-        Sinkhorn sweeps of the last iteration.
+        Sinkhorn sweeps of the last iteration, all measures together.
     converged : bool
         Whether the energy has stopped changing (relative change below ``tol``).
     """
 
     points: np.ndarray
     face_index: np.ndarray
-    sample_potential: np.ndarray
-    neighbours: NeighbourTable | None = None
+    potentials: tuple[np.ndarray | None, ...]
+    neighbours: tuple[NeighbourTable | None, ...]
+    random_key: int = 0
     iteration: int = 0
     energy_history: tuple[float, ...] = ()
     marginal_error: float = float("nan")
@@ -215,14 +221,18 @@ class SampleResult:
 
     Attributes
     ----------
-    points : (n, 3) float array
-        Sample positions, on the surface.
-    normals : (n, 3) float array
+    points : (N, 3) float array
+        Sample positions, on the surface, class by class.
+    normals : (N, 3) float array
         Unit normal of the face under each sample.
-    face_index : (n,) int array
+    face_index : (N,) int array
         Index of that face in the input mesh's face list.
+    classes : (N,) int array
+        Class of each sample.
+    spec : ClassSpec
+        The classes, combined classes and weights used.
     energy_history : (iterations,) float array
-        Transport energy per iteration, over the area per sample.
+        Weighted transport energy per iteration (see ``SamplerState``).
     iterations : int
     converged : bool
     seed : int or None
@@ -230,8 +240,8 @@ class SampleResult:
     config : SamplerConfig
     quadrature_size : int
         Number of quadrature points m.
-    eps_absolute : float
-        The entropic regularisation in squared length units.
+    eps_absolute : tuple of float
+        The entropic regularisation of each measure in squared length units.
     seconds : float
         Wall time of the run.
     """
@@ -239,13 +249,15 @@ class SampleResult:
     points: np.ndarray
     normals: np.ndarray
     face_index: np.ndarray
+    classes: np.ndarray
+    spec: ClassSpec
     energy_history: np.ndarray
     iterations: int
     converged: bool
     seed: int | None
     config: SamplerConfig
     quadrature_size: int
-    eps_absolute: float
+    eps_absolute: tuple[float, ...]
     seconds: float
 
     @property
@@ -253,15 +265,19 @@ class SampleResult:
         """Number of samples."""
         return len(self.points)
 
-    def settings(self) -> dict[str, float | int | str | None]:
+    def settings(self) -> dict[str, object]:
         """The run's parameters as a flat dict (for file metadata)."""
-        values: dict[str, float | int | str | None] = dict(dataclasses.asdict(self.config))
+        values: dict[str, object] = dict(dataclasses.asdict(self.config))
         values.update(
             n=self.n,
+            counts=list(self.spec.counts),
+            combos=["+".join(map(str, c)) for c in self.spec.combos],
+            weights=list(self.spec.weights),
+            random_weights=self.spec.random_weights,
             seed=self.seed,
             iterations=self.iterations,
             quadrature_size=self.quadrature_size,
-            eps_absolute=self.eps_absolute,
+            eps_absolute=list(self.eps_absolute),
         )
         return values
 
@@ -286,14 +302,16 @@ def _check_memory(m: int, config: SamplerConfig) -> None:
         )
 
 
-def prepare(surface: Surface, n: int, config: SamplerConfig | None = None) -> SamplingProblem:
-    """Build the quadrature, the projector and the constants for sampling ``n`` points.
+def prepare(
+    surface: Surface, counts: int | Sequence[int] | ClassSpec, config: SamplerConfig | None = None
+) -> SamplingProblem:
+    """Build the quadrature, the measures and the projector for sampling.
 
     Parameters
     ----------
     surface : Surface
-    n : int
-        Number of samples.
+    counts : int, sequence of int or ClassSpec
+        Samples per class (an int: one class), or a full class specification.
     config : SamplerConfig, optional
 
     Returns
@@ -303,29 +321,32 @@ def prepare(surface: Surface, n: int, config: SamplerConfig | None = None) -> Sa
     Raises
     ------
     ValueError
-        If n is not a positive integer or too large for a quadrature of the surface.
+        If a count is not a positive integer or there are too many samples for a
+        quadrature of the surface.
     """
     config = config or SamplerConfig()
-    n = positive_int(n, "n")
+    spec = counts if isinstance(counts, ClassSpec) else class_spec(counts)
+    n = sum(spec.counts)
     m = int(np.ceil(n / config.quad_ratio))
-    _check_memory(m, config)
+    _check_memory(m * len(spec.members), config)
     quadrature = surface_quadrature(surface, m)
-    # the projector needs pieces smaller than the sample spacing only, not the quadrature's
-    pieces = refine(surface, 0.5 * quadrature_spacing(surface.area, n))
-    projector = build_projector(surface, pieces, candidates=4)
     if n > quadrature.size // 2:
         raise ValueError(
             f"n = {n} is too large for the quadrature ({quadrature.size} points at ratio "
             f"{config.quad_ratio:.3g}); lower n or raise quad_ratio"
         )
-    eps = config.eps * surface.area / n
+    # the projector needs pieces smaller than the sample spacing only, not the quadrature's
+    pieces = refine(surface, 0.5 * quadrature_spacing(surface.area, n))
+    projector = build_projector(surface, pieces, candidates=4)
+    class_masses = [quadrature.masses] * spec.n_classes
+    measures, classes = build_measures(spec, class_masses, surface.area, config.eps, config.cutoff)
     return SamplingProblem(
         surface=surface,
         quadrature=quadrature,
         projector=projector,
-        sample_masses=np.full(n, 1.0 / n),
-        eps=eps,
-        radius=config.cutoff * np.sqrt(eps),
+        spec=spec,
+        measures=measures,
+        classes=classes,
         config=config,
     )
 
@@ -341,26 +362,41 @@ def _morton_codes(points: np.ndarray, bits: int = 21) -> np.ndarray:
     return code
 
 
-def _lloyd_step(points: np.ndarray, quadrature: Quadrature) -> np.ndarray:
+def _lloyd_step(points: np.ndarray, quad_points: np.ndarray, quad_masses: np.ndarray) -> np.ndarray:
     # move each point to the mass centroid of its Voronoi cell in the quadrature
-    _, owner = cKDTree(points).query(quadrature.points, k=1, workers=-1)
-    mass = np.bincount(owner, weights=quadrature.masses, minlength=len(points))
-    total = cluster_sums(owner, quadrature.masses, quadrature.points, len(points))
+    _, owner = cKDTree(points).query(quad_points, k=1, workers=-1)
+    mass = np.bincount(owner, weights=quad_masses, minlength=len(points))
+    total = cluster_sums(owner, quad_masses, quad_points, len(points))
     has_mass = mass > 0
     moved = points.copy()
     moved[has_mass] = total[has_mass] / mass[has_mass, None]
     return moved
 
 
+def _stratified_start(points: np.ndarray, masses: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    # one point per 1/n of mass along a Morton curve laid in the principal frame
+    origin, axes = principal_frame(points, masses)
+    order = np.argsort(_morton_codes((points - origin) @ axes.T), kind="stable")
+    cumulative = np.cumsum(masses[order])
+    quantiles = (np.arange(n) + rng.random(n)) / n
+    picks = np.searchsorted(cumulative, quantiles * cumulative[-1])
+    # neighbouring stretches can pick the same point at their common end: make picks
+    # strictly increasing (m >= 2n leaves room), since coincident samples never separate
+    rank = np.arange(n)
+    picks = np.maximum.accumulate(np.minimum(picks, len(order) - n + rank) - rank) + rank
+    return points[order[picks]]
+
+
 def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerState:
-    """A seeded, stratified start: one quadrature point per 1/n of mass along a Morton curve,
-    then a few Lloyd steps.
+    """A seeded, stratified start, class by class: one quadrature point per 1/n_c of the
+    class's mass along a Morton curve, then a few Lloyd steps.
 
     Ordering the quadrature along a space-filling curve and picking one point at a random
     quantile inside each of n equal-mass stretches gives exactly n distinct, well spread
     points. The curve's jumps leave some close pairs; Lloyd steps (hard nearest-sample
     assignment) push those apart, which the entropic update is slow to do when a pair is
-    closer than sqrt(eps).
+    closer than sqrt(eps). Classes start independently; the iterations then spread their
+    union.
 
     Parameters
     ----------
@@ -373,23 +409,21 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
     """
     rng = np.random.default_rng(seed)
     quadrature = problem.quadrature
-    origin, axes = principal_frame(quadrature.points, quadrature.masses)
-    order = np.argsort(_morton_codes((quadrature.points - origin) @ axes.T), kind="stable")
-    cumulative = np.cumsum(quadrature.masses[order])
-    quantiles = (np.arange(problem.n) + rng.random(problem.n)) / problem.n
-    picks = np.searchsorted(cumulative, quantiles * cumulative[-1])
-    # neighbouring stretches can pick the same point at their common end: make picks
-    # strictly increasing (m >= 2n leaves room), since coincident samples never separate
-    rank = np.arange(problem.n)
-    picks = np.maximum.accumulate(np.minimum(picks, len(order) - problem.n + rank) - rank) + rank
-    points = quadrature.points[order[picks]]
-    for _ in range(problem.config.lloyd_steps):
-        points = _lloyd_step(points, quadrature)
+    points = np.empty((problem.n, 3))
+    for measure in problem.measures[: problem.spec.n_classes]:
+        quad_points = quadrature.points[measure.quad_index]
+        layout = _stratified_start(quad_points, measure.quad_masses, len(measure.samples), rng)
+        for _ in range(problem.config.lloyd_steps):
+            layout = _lloyd_step(layout, quad_points, measure.quad_masses)
+        points[measure.samples] = layout
     projection = project(problem.projector, points)
+    count = len(problem.measures)
     return SamplerState(
         points=projection.points,
         face_index=projection.face_index,
-        sample_potential=np.zeros(problem.n),
+        potentials=(None,) * count,
+        neighbours=(None,) * count,
+        random_key=int(rng.integers(2**62)),
     )
 
 
@@ -400,14 +434,19 @@ def _sinkhorn_tol(config: SamplerConfig, iteration: int) -> float:
     return max(config.sinkhorn_tol, config.sinkhorn_start_tol * ratio**iteration)
 
 
-def _search_neighbours(problem: SamplingProblem, points: np.ndarray) -> NeighbourTable:
-    slack = problem.config.neighbour_slack * problem.radius
-    width = neighbour_count(problem.radius + slack, problem.n / problem.surface.area)
-    return neighbour_table(points, problem.quadrature.points, problem.radius, width, slack=slack)
+def _search_neighbours(problem: SamplingProblem, measure: Measure, points: np.ndarray) -> NeighbourTable:
+    slack = problem.config.neighbour_slack * measure.radius
+    width = neighbour_count(measure.radius + slack, len(measure.samples) / problem.surface.area)
+    quad_points = problem.quadrature.points[measure.quad_index]
+    return neighbour_table(points, quad_points, measure.radius, width, slack=slack)
 
 
 def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
-    """One outer iteration: transport plan, barycentric update, projection.
+    """One outer iteration: a transport plan per measure, the barycentric update, projection.
+
+    Each sample moves to the weighted mean of the barycentres its measures ask for
+    (Eq. 16), normalised by the total weight of the measures that contain it: Eq. 16 as
+    written pulls samples towards the origin, since those weights sum to less than one.
 
     Parameters
     ----------
@@ -421,48 +460,70 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
     """
     config = problem.config
     quadrature = problem.quadrature
-    table = state.neighbours
-    if table is None or not table.is_current(state.points):
-        table = _search_neighbours(problem, state.points)
-    cost = euclidean_cost(table, state.points, quadrature.points, problem.radius)
-    if config.crease_correction and not problem.surface.planar_square:
-        sample_normals = problem.surface.face_normals[state.face_index]
-        cost = crease_corrected_cost(cost, sample_normals, quadrature.normals)
-    plan = sinkhorn(
-        cost,
-        problem.sample_masses,
-        quadrature.masses,
-        problem.eps,
-        sample_potential=state.sample_potential,
-        tol=_sinkhorn_tol(config, state.iteration),
-        max_iter=config.sinkhorn_max_iter,
-    )
-    received = plan.sample_marginal()
-    weighted = plan.transpose_apply(quadrature.points)
-    moved = received > 0
+    weights = np.array([measure.weight for measure in problem.measures])
+    if problem.spec.random_weights:
+        weights = weights * np.random.default_rng((state.random_key, state.iteration)).random(len(weights))
+    numerator = np.zeros((problem.n, 3))
+    denominator = np.zeros(problem.n)
+    potentials, tables = list(state.potentials), list(state.neighbours)
+    energy, worst_error, sweeps = 0.0, 0.0, 0
+    tol = _sinkhorn_tol(config, state.iteration)
+    correct_creases = config.crease_correction and not problem.surface.planar_square
+    for i, measure in enumerate(problem.measures):
+        if measure.weight == 0:
+            continue
+        points = state.points[measure.samples]
+        quad_points = quadrature.points[measure.quad_index]
+        table = tables[i]
+        if table is None or not table.is_current(points):
+            table = _search_neighbours(problem, measure, points)
+        cost = euclidean_cost(table, points, quad_points, measure.radius)
+        if correct_creases:
+            sample_normals = problem.surface.face_normals[state.face_index[measure.samples]]
+            cost = crease_corrected_cost(cost, sample_normals, quadrature.normals[measure.quad_index])
+        plan = sinkhorn(
+            cost,
+            measure.sample_masses,
+            measure.quad_masses,
+            measure.eps,
+            sample_potential=potentials[i],
+            tol=tol,
+            max_iter=config.sinkhorn_max_iter,
+        )
+        received = plan.sample_marginal()
+        barycentre = points.copy()
+        moved = received > 0
+        barycentre[moved] = plan.transpose_apply(quad_points)[moved] / received[moved, None]
+        numerator[measure.samples] += weights[i] * barycentre
+        denominator[measure.samples] += weights[i]
+        potentials[i], tables[i] = plan.sample_potential, table
+        energy += measure.weight * plan.cost / (problem.surface.area / len(measure.samples))
+        worst_error = max(worst_error, plan.marginal_error)
+        sweeps += plan.iterations
     target = state.points.copy()
-    target[moved] = weighted[moved] / received[moved, None]
+    pulled = denominator > 0
+    target[pulled] = numerator[pulled] / denominator[pulled, None]
     theta = config.theta
     projection = project(problem.projector, (1 - theta) * state.points + theta * target)
-    energy = plan.cost / (problem.surface.area / problem.n)
     history = state.energy_history + (energy,)
     converged = len(history) > 1 and abs(history[-1] - history[-2]) <= config.tol * abs(history[-1])
     return SamplerState(
         points=projection.points,
         face_index=projection.face_index,
-        sample_potential=plan.sample_potential,
-        neighbours=table,
+        potentials=tuple(potentials),
+        neighbours=tuple(tables),
+        random_key=state.random_key,
         iteration=state.iteration + 1,
         energy_history=history,
-        marginal_error=plan.marginal_error,
-        sinkhorn_iterations=plan.iterations,
+        marginal_error=worst_error,
+        sinkhorn_iterations=sweeps,
         converged=converged,
     )
 
 
 def sample_surface(
     surface: Surface,
-    n: int,
+    counts: int | Sequence[int] | ClassSpec,
     config: SamplerConfig | None = None,
     *,
     seed: SeedLike = None,
@@ -473,8 +534,8 @@ def sample_surface(
     Parameters
     ----------
     surface : Surface
-    n : int
-        Exact number of samples.
+    counts : int, sequence of int or ClassSpec
+        Exact number of samples (per class).
     config : SamplerConfig, optional
     seed : None, int or numpy.random.Generator
         Same seed, same output.
@@ -486,7 +547,7 @@ def sample_surface(
     SampleResult
     """
     start = time.perf_counter()
-    problem = prepare(surface, n, config)
+    problem = prepare(surface, counts, config)
     state = initial_state(problem, seed)
     while state.iteration < problem.config.max_iter and not state.converged:
         state = step(problem, state)
@@ -503,12 +564,14 @@ def sample_surface(
         points=state.points,
         normals=surface.face_normals[state.face_index],
         face_index=surface.source_face[state.face_index],
+        classes=problem.classes,
+        spec=problem.spec,
         energy_history=np.asarray(state.energy_history),
         iterations=state.iteration,
         converged=state.converged,
         seed=seed if isinstance(seed, int) else None,
         config=problem.config,
         quadrature_size=problem.quadrature.size,
-        eps_absolute=problem.eps,
+        eps_absolute=tuple(measure.eps for measure in problem.measures),
         seconds=time.perf_counter() - start,
     )

@@ -1,0 +1,267 @@
+"""Classes of samples and the measures they are fitted to (the paper's Section 3.2).
+
+k classes of n_0, ..., n_{k-1} samples are fitted at once to K measures: one per class and
+one per *combined class* (a set of classes, by default the union of all). Each measure i
+has members M_i, a weight lambda_i (the weights sum to 1), a target density on the
+surface (the mean of its members' densities) and sample masses: a sample of class c in
+measure i carries 1 / (|M_i| n_c), so that every member class holds an equal share of the
+measure whatever its count (the paper's "different sizes", Section 4).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validate import positive_int
+
+__all__ = ["ClassSpec", "Measure", "class_spec", "parse_combos", "build_measures", "default_weights"]
+
+
+@dataclass(frozen=True)
+class ClassSpec:
+    """Which classes to sample and how to weigh their measures.
+
+    Attributes
+    ----------
+    counts : tuple of int
+        Samples per class.
+    combos : tuple of tuple of int
+        Combined classes (each a sorted tuple of at least two class indices), in order.
+    weights : tuple of float
+        Weight lambda of each measure: the classes first, then ``combos``; sums to 1.
+    random_weights : bool
+        Multiply the weights by fresh random numbers r_i at each iteration (Eq. 16).
+    """
+
+    counts: tuple[int, ...]
+    combos: tuple[tuple[int, ...], ...]
+    weights: tuple[float, ...]
+    random_weights: bool = False
+
+    @property
+    def n_classes(self) -> int:
+        """Number of classes k."""
+        return len(self.counts)
+
+    @property
+    def members(self) -> tuple[tuple[int, ...], ...]:
+        """Member classes of each measure: (0,), ..., (k-1,), then the combos."""
+        return tuple((c,) for c in range(self.n_classes)) + self.combos
+
+
+def parse_combos(combos: str | Sequence[Sequence[int]], n_classes: int) -> tuple[tuple[int, ...], ...]:
+    """The combined classes named by ``combos``.
+
+    Parameters
+    ----------
+    combos : str or sequence of sequences of int
+        ``"union"`` (all classes together; the default), ``"all"`` (every subset of two
+        or more classes: with the classes, 2^k - 1 measures), ``"none"``, a text list such
+        as ``"0+1,1+2"``, or the index tuples themselves.
+    n_classes : int
+
+    Returns
+    -------
+    tuple of tuple of int
+        Sorted, without duplicates or single classes; empty for one class.
+
+    Raises
+    ------
+    ValueError
+        On a class index out of range, a malformed list, or a combo of fewer than two classes.
+    """
+    if n_classes == 1:
+        return ()
+    everything = tuple(range(n_classes))
+    if isinstance(combos, str):
+        text = combos.strip().lower()
+        if text == "union":
+            return (everything,)
+        if text == "none":
+            return ()
+        if text == "all":
+            return tuple(
+                c for size in range(2, n_classes + 1) for c in itertools.combinations(everything, size)
+            )
+        try:
+            combos = [[int(part) for part in item.split("+")] for item in text.split(",") if item.strip()]
+        except ValueError:
+            raise ValueError(
+                f"combos must be 'union', 'all', 'none' or a list like 0+1,1+2, got {text!r}"
+            ) from None
+    result: list[tuple[int, ...]] = []
+    for combo in combos:
+        members = tuple(sorted(set(int(c) for c in combo)))
+        if len(members) < 2:
+            raise ValueError(f"a combined class needs at least two classes, got {list(combo)}")
+        bad = [c for c in members if not 0 <= c < n_classes]
+        if bad:
+            raise ValueError(
+                f"combo {'+'.join(map(str, combo))} names class {bad[0]}, but classes are 0..{n_classes - 1}"
+            )
+        if members not in result:
+            result.append(members)
+    return tuple(result)
+
+
+def default_weights(members: Sequence[tuple[int, ...]], n_classes: int) -> np.ndarray:
+    """The paper's weights: 1 per class, |M| per combined class, and the union half of all.
+
+    This gives (1, 1, 2) / 4 for two classes and their union (Fig. 6, 11),
+    (1, 1, 1, 2, 2, 2, 9) / 18 for three classes with every subset and (1, ..., 1, 7) / 14
+    for seven classes and their union (Fig. 8).
+    """
+    union = tuple(range(n_classes))
+    raw = np.array([1.0 if len(m) == 1 else float(len(m)) for m in members])
+    is_union = np.array([m == union and n_classes > 1 for m in members])
+    raw[is_union] = raw[~is_union].sum()
+    return raw / raw.sum()
+
+
+def class_spec(
+    counts: int | Sequence[int],
+    *,
+    combos: str | Sequence[Sequence[int]] = "union",
+    weights: Sequence[float] | None = None,
+    random_weights: bool = False,
+) -> ClassSpec:
+    """Validate and complete a class specification.
+
+    Parameters
+    ----------
+    counts : int or sequence of int
+        Samples per class; an int means one class.
+    combos : str or sequence
+        See :func:`parse_combos`.
+    weights : sequence of float, optional
+        One non-negative weight per measure (classes, then combos), normalised to sum 1;
+        the paper's defaults (:func:`default_weights`) when omitted.
+    random_weights : bool
+        See :class:`ClassSpec`.
+
+    Returns
+    -------
+    ClassSpec
+
+    Examples
+    --------
+    >>> spec = class_spec([1000, 1000])
+    >>> spec.members, spec.weights
+    (((0,), (1,), (0, 1)), (0.25, 0.25, 0.5))
+    """
+    if np.ndim(counts) == 0:
+        counts = [counts]
+    counts = tuple(
+        positive_int(c, "n" if len(counts) == 1 else f"count of class {i}") for i, c in enumerate(counts)
+    )
+    if not counts:
+        raise ValueError("at least one class count is needed")
+    parsed = parse_combos(combos, len(counts))
+    members = tuple((c,) for c in range(len(counts))) + parsed
+    if weights is None:
+        lam = default_weights(members, len(counts))
+    else:
+        lam = np.asarray(weights, dtype=np.float64).ravel()
+        if lam.shape != (len(members),):
+            raise ValueError(
+                f"weights must give one value per measure ({len(counts)} classes + {len(parsed)} combos "
+                f"= {len(members)}), got {lam.size}"
+            )
+        if not np.all(np.isfinite(lam)) or np.any(lam < 0):
+            raise ValueError("weights must be finite and non-negative")
+        if lam.sum() <= 0:
+            raise ValueError("weights must not all be zero")
+        lam = lam / lam.sum()
+    covered = {c for m, w in zip(members, lam, strict=True) if w > 0 for c in m}
+    if len(covered) < len(counts):
+        missing = sorted(set(range(len(counts))) - covered)
+        raise ValueError(f"class {missing[0]} is in no measure of positive weight")
+    return ClassSpec(
+        counts=counts, combos=parsed, weights=tuple(float(w) for w in lam), random_weights=random_weights
+    )
+
+
+@dataclass(frozen=True)
+class Measure:
+    """One target measure and the samples fitted to it.
+
+    Attributes
+    ----------
+    members : tuple of int
+        Its classes.
+    samples : (n_i,) int array
+        Indices (into all samples) of the samples of its classes.
+    sample_masses : (n_i,) float array
+        Mass of each, 1 / (|members| n_c); sums to 1.
+    quad_index : (m_i,) int array
+        Quadrature points where its density is positive.
+    quad_masses : (m_i,) float array
+        Their masses, summing to 1.
+    weight : float
+        lambda_i.
+    eps : float
+        Absolute entropic regularisation (squared length) for this measure.
+    radius : float
+        Its cost neighbourhood radius (length).
+    """
+
+    members: tuple[int, ...]
+    samples: np.ndarray
+    sample_masses: np.ndarray
+    quad_index: np.ndarray
+    quad_masses: np.ndarray
+    weight: float
+    eps: float
+    radius: float
+
+
+def build_measures(
+    spec: ClassSpec, class_quad_masses: Sequence[np.ndarray], area: float, eps: float, cutoff: float
+) -> tuple[tuple[Measure, ...], np.ndarray]:
+    """The measures of a class specification on a shared quadrature.
+
+    Parameters
+    ----------
+    spec : ClassSpec
+    class_quad_masses : sequence of (m,) float arrays
+        Each class's target measure on the quadrature (non-negative, summing to 1).
+    area : float
+        Surface area.
+    eps : float
+        Relative entropic regularisation: measure i uses eps * area / n_i, n_i its samples.
+    cutoff : float
+        Neighbourhood radius in units of sqrt(eps_i).
+
+    Returns
+    -------
+    measures : tuple of Measure
+    classes : (N,) int array
+        Class of each sample; samples are numbered class by class.
+    """
+    counts = np.array(spec.counts)
+    classes = np.repeat(np.arange(len(counts)), counts)
+    starts = np.concatenate([[0], np.cumsum(counts)])
+    measures = []
+    for members, weight in zip(spec.members, spec.weights, strict=True):
+        samples = np.concatenate([np.arange(starts[c], starts[c + 1]) for c in members])
+        masses = np.concatenate([np.full(counts[c], 1.0 / (len(members) * counts[c])) for c in members])
+        density = np.mean([class_quad_masses[c] for c in members], axis=0)
+        quad_index = np.flatnonzero(density > 0)
+        absolute = eps * area / len(samples)
+        measures.append(
+            Measure(
+                members=members,
+                samples=samples,
+                sample_masses=masses,
+                quad_index=quad_index,
+                quad_masses=density[quad_index] / density[quad_index].sum(),
+                weight=float(weight),
+                eps=absolute,
+                radius=cutoff * np.sqrt(absolute),
+            )
+        )
+    return tuple(measures), classes
