@@ -26,6 +26,22 @@ def _ratio(text: str) -> float:
     return value
 
 
+def _counts(text: str) -> list[int]:
+    try:
+        return [int(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected an integer or integers like 1000,1000, got {text!r}"
+        ) from None
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers like 1,1,2, got {text!r}") from None
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="surfwbn", description="Wasserstein blue-noise sampling of surfaces.")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -41,13 +57,28 @@ def _build_parser() -> argparse.ArgumentParser:
         help="mesh file (OBJ, PLY, STL, OFF, GLB); the bundled 'spot' if omitted",
     )
     sample.add_argument("--square", action="store_true", help="sample the planar unit square (z = 0) instead")
-    sample.add_argument("-n", "--count", type=int, required=True, help="number of samples")
+    sample.add_argument(
+        "-n", "--count", type=_counts, required=True, help="number of samples, or per class: 1000,1000"
+    )
+    sample.add_argument(
+        "--combos",
+        default="union",
+        help="combined classes: union (default), all (every subset), none, or a list like 0+1,1+2",
+    )
+    sample.add_argument(
+        "--weights", type=_floats, help="weight per measure, classes then combos, e.g. 1,1,2 (normalised)"
+    )
+    sample.add_argument(
+        "--random-weights", action="store_true", help="random factors r_i on the weights (Eq. 16)"
+    )
     sample.add_argument(
         "-o", "--output", type=Path, required=True, help="output file: .npz, .ply, .xyz or .csv"
     )
     sample.add_argument("--eps", type=float, help="entropic regularisation relative to area/n (default 0.25)")
     sample.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    sample.add_argument("--max-iter", type=int, help="cap on outer iterations (default 50)")
+    sample.add_argument(
+        "--max-iter", type=int, help="cap on outer iterations (default 50, or 150 with several classes)"
+    )
     sample.add_argument("--quad-ratio", type=_ratio, help="sampling ratio n/m, e.g. 1/8 (the default)")
     sample.add_argument("--theta", type=float, help="barycentric step (default 0.8)")
     sample.add_argument("--png", type=Path, help="also write a PNG picture of the samples")
@@ -58,8 +89,8 @@ def _build_parser() -> argparse.ArgumentParser:
 def _run_sample(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from ._validate import positive_int
     from .api import sample
+    from .classes import class_spec
     from .io import bundled_mesh_path, check_output_path, load_surface, save_samples
     from .sampler import SamplerConfig
     from .surface import unit_square
@@ -82,7 +113,9 @@ def _run_sample(args: argparse.Namespace) -> int:
         if value is not None
     }
     config = SamplerConfig(**overrides)
-    positive_int(args.count, "n")
+    spec = class_spec(
+        args.count, combos=args.combos, weights=args.weights, random_weights=args.random_weights
+    )
     if args.square:
         surface, source = unit_square(), "unit square"
     else:
@@ -95,18 +128,29 @@ def _run_sample(args: argparse.Namespace) -> int:
         if args.quiet:
             return
         if not bars:
-            bars.append(tqdm(total=config.max_iter, desc="sampling", unit="it", file=sys.stderr))
+            total = config.iteration_cap(spec.n_classes)
+            bars.append(tqdm(total=total, desc="sampling", unit="it", file=sys.stderr))
         bars[0].update(1)
         bars[0].set_postfix(energy=f"{state.energy_history[-1]:.5f}", marginal=f"{state.marginal_error:.1e}")
 
     start = time.perf_counter()
     try:
-        result = sample(surface, args.count, config=config, seed=args.seed, callback=report)
+        result = sample(
+            surface,
+            list(spec.counts),
+            combos=spec.combos,
+            weights=spec.weights,
+            random_weights=spec.random_weights,
+            config=config,
+            seed=args.seed,
+            callback=report,
+        )
     finally:
         for bar in bars:
             bar.close()
     settings = dict(result.settings(), source=source)
-    save_samples(output, result.points, result.normals, result.face_index, settings=settings)
+    classes = result.classes if spec.n_classes > 1 else None
+    save_samples(output, result.points, result.normals, result.face_index, classes=classes, settings=settings)
     if args.png is not None:
         from .plotting import render_samples_png
 
@@ -114,6 +158,7 @@ def _run_sample(args: argparse.Namespace) -> int:
             args.png,
             result.points,
             result.normals,
+            classes=classes,
             planar=args.square,
             title=f"{Path(source).name}: {result.n} samples",
         )

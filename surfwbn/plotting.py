@@ -12,11 +12,19 @@ from ._atomic import atomic_write
 __all__ = ["render_samples_png"]
 
 
+def _class_colours(classes: np.ndarray) -> np.ndarray:
+    import matplotlib
+
+    palette = matplotlib.colormaps["tab10"].colors
+    return np.asarray([palette[c % len(palette)] for c in np.asarray(classes)])
+
+
 def render_samples_png(
     path: str | os.PathLike,
     points: np.ndarray,
     normals: np.ndarray | None = None,
     *,
+    classes: np.ndarray | None = None,
     title: str = "",
     planar: bool = False,
     size_inches: float = 6.0,
@@ -30,7 +38,10 @@ def render_samples_png(
         Target ``.png`` file.
     points : (n, 3) float array
     normals : (n, 3) float array, optional
-        Used for shading (Lambert against a fixed light) on 3D views.
+        Used for shading (Lambert against a fixed light) on 3D views, and to hide the far
+        side.
+    classes : (n,) int array, optional
+        Colours the samples by class.
     title : str
         Caption above the picture.
     planar : bool
@@ -56,7 +67,8 @@ def render_samples_png(
     figure = plt.figure(figsize=(size_inches, size_inches))
     if planar:
         axes = figure.add_subplot(111)
-        axes.scatter(points[:, 0], points[:, 1], s=dot, c="black", linewidths=0)
+        colour = "black" if classes is None else _class_colours(classes)
+        axes.scatter(points[:, 0], points[:, 1], s=dot, c=colour, linewidths=0)
         axes.set_aspect("equal")
         axes.set_xlim(0, 1)
         axes.set_ylim(0, 1)
@@ -83,17 +95,18 @@ def render_samples_png(
                 )
                 visible = np.asarray(normals) @ toward > -0.05
                 shade = 0.3 + 0.7 * np.abs(np.asarray(normals) @ light)
+            if classes is None:
+                colour = {"c": shade[visible], "cmap": "viridis", "vmin": 0, "vmax": 1}
+            else:
+                colour = {"c": _class_colours(classes[visible]) * shade[visible, None]}
             axes.scatter(
                 points[visible, 0],
                 points[visible, 1],
                 points[visible, 2],
                 s=dot,
-                c=shade[visible],
-                cmap="viridis",
-                vmin=0,
-                vmax=1,
                 linewidths=0,
                 depthshade=False,
+                **colour,
             )
             for setter, c in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), centre, strict=True):
                 setter(c - half, c + half)

@@ -70,8 +70,9 @@ class SamplerConfig:
         reproduces the paper's Table I row eps = 1/150 on the unit square.
     theta : float
         Step of the barycentric update (Eq. 15), in (0, 1].
-    max_iter : int
-        Cap on outer iterations.
+    max_iter : int or None
+        Cap on outer iterations; None (the default) means 50 for one class and 150 for
+        several, whose joint fit converges more slowly.
     tol : float
         Stop when the relative change of the transport energy falls below this.
     quad_ratio : float
@@ -101,7 +102,7 @@ class SamplerConfig:
 
     eps: float = 0.25
     theta: float = 0.8
-    max_iter: int = 50
+    max_iter: int | None = None
     tol: float = 1e-4
     quad_ratio: float = 1 / 8
     cutoff: float = 3.0
@@ -115,7 +116,8 @@ class SamplerConfig:
     def __post_init__(self) -> None:
         positive_float(self.eps, "eps")
         unit_interval(self.theta, "theta")
-        positive_int(self.max_iter, "max_iter")
+        if self.max_iter is not None:
+            positive_int(self.max_iter, "max_iter")
         positive_float(self.tol, "tol")
         if not 0 < float(self.quad_ratio) <= 0.5:
             raise ValueError(f"quad_ratio (n/m) must lie in (0, 1/2], got {self.quad_ratio!r}")
@@ -131,6 +133,12 @@ class SamplerConfig:
             raise ValueError(f"lloyd_steps must be a non-negative integer, got {self.lloyd_steps!r}")
         if not 0 <= float(self.neighbour_slack) <= 2:
             raise ValueError(f"neighbour_slack must lie in [0, 2], got {self.neighbour_slack!r}")
+
+    def iteration_cap(self, n_classes: int) -> int:
+        """The cap on outer iterations for ``n_classes`` classes."""
+        if self.max_iter is not None:
+            return int(self.max_iter)
+        return 50 if n_classes == 1 else 150
 
 
 @dataclass(frozen=True)
@@ -265,6 +273,15 @@ class SampleResult:
         """Number of samples."""
         return len(self.points)
 
+    def class_radii(self, area: float) -> np.ndarray:
+        """Approximate disk radius of each class, shape (k,): half its hexagonal spacing.
+
+        An object of this radius placed at each sample of a class just touches its
+        neighbours of the same class (uniform density; ``area`` is the surface's).
+        """
+        counts = np.asarray(self.spec.counts, dtype=np.float64)
+        return 0.5 * np.sqrt(2.0 * area / (np.sqrt(3.0) * counts))
+
     def settings(self) -> dict[str, object]:
         """The run's parameters as a flat dict (for file metadata)."""
         values: dict[str, object] = dict(dataclasses.asdict(self.config))
@@ -387,16 +404,32 @@ def _stratified_start(points: np.ndarray, masses: np.ndarray, n: int, rng: np.ra
     return points[order[picks]]
 
 
+def quadrature_masses_of(problem: SamplingProblem, class_index: int) -> np.ndarray:
+    """The target measure of one class on the whole quadrature, shape (m,)."""
+    measure = problem.measures[class_index]
+    masses = np.zeros(problem.quadrature.size)
+    masses[measure.quad_index] = measure.quad_masses
+    return masses
+
+
+def _interleaved_labels(counts: Sequence[int]) -> np.ndarray:
+    # class labels spread evenly along a sequence of sum(counts) places: the j-th sample of
+    # class c stands at (j + 1/2) / n_c, and the places are taken in that order
+    counts = np.asarray(counts)
+    order = np.argsort(np.concatenate([(np.arange(c) + 0.5) / c for c in counts]), kind="stable")
+    return np.repeat(np.arange(len(counts)), counts)[order]
+
+
 def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerState:
-    """A seeded, stratified start, class by class: one quadrature point per 1/n_c of the
-    class's mass along a Morton curve, then a few Lloyd steps.
+    """A seeded, stratified start: one quadrature point per 1/N of mass along a Morton
+    curve, then a few Lloyd steps; classes interleaved along the curve.
 
     Ordering the quadrature along a space-filling curve and picking one point at a random
-    quantile inside each of n equal-mass stretches gives exactly n distinct, well spread
+    quantile inside each of N equal-mass stretches gives exactly N distinct, well spread
     points. The curve's jumps leave some close pairs; Lloyd steps (hard nearest-sample
     assignment) push those apart, which the entropic update is slow to do when a pair is
-    closer than sqrt(eps). Classes start independently; the iterations then spread their
-    union.
+    closer than sqrt(eps). Spreading the class labels evenly along the curve makes each
+    class spread too, so the union and the classes start close to blue noise.
 
     Parameters
     ----------
@@ -409,13 +442,13 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
     """
     rng = np.random.default_rng(seed)
     quadrature = problem.quadrature
-    points = np.empty((problem.n, 3))
-    for measure in problem.measures[: problem.spec.n_classes]:
-        quad_points = quadrature.points[measure.quad_index]
-        layout = _stratified_start(quad_points, measure.quad_masses, len(measure.samples), rng)
-        for _ in range(problem.config.lloyd_steps):
-            layout = _lloyd_step(layout, quad_points, measure.quad_masses)
-        points[measure.samples] = layout
+    # the union of the classes starts stratified, the classes interleaved along the curve
+    union = np.mean([quadrature_masses_of(problem, c) for c in range(problem.spec.n_classes)], axis=0)
+    layout = _stratified_start(quadrature.points, union, problem.n, rng)
+    for _ in range(problem.config.lloyd_steps):
+        layout = _lloyd_step(layout, quadrature.points, union)
+    # samples are numbered class by class: take each class's places in curve order
+    points = layout[np.argsort(_interleaved_labels(problem.spec.counts), kind="stable")]
     projection = project(problem.projector, points)
     count = len(problem.measures)
     return SamplerState(
@@ -428,8 +461,8 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
 
 
 def _sinkhorn_tol(config: SamplerConfig, iteration: int) -> float:
-    # geometric tightening from the start tolerance to the final one over ~1/3 of max_iter
-    steps = max(config.max_iter // 3, 1)
+    # geometric tightening from the start tolerance to the final one over ~17 iterations
+    steps = max(config.iteration_cap(1) // 3, 1)
     ratio = (config.sinkhorn_tol / config.sinkhorn_start_tol) ** (1 / steps)
     return max(config.sinkhorn_tol, config.sinkhorn_start_tol * ratio**iteration)
 
@@ -529,7 +562,7 @@ def sample_surface(
     seed: SeedLike = None,
     callback: Callable[[SamplerState], None] | None = None,
 ) -> SampleResult:
-    """Run the sampler to convergence (or ``config.max_iter``) on a surface.
+    """Run the sampler to convergence (or ``config.iteration_cap``) on a surface.
 
     Parameters
     ----------
@@ -549,7 +582,8 @@ def sample_surface(
     start = time.perf_counter()
     problem = prepare(surface, counts, config)
     state = initial_state(problem, seed)
-    while state.iteration < problem.config.max_iter and not state.converged:
+    cap = problem.config.iteration_cap(problem.spec.n_classes)
+    while state.iteration < cap and not state.converged:
         state = step(problem, state)
         log.debug(
             "iteration %d energy %.6g marginal error %.2e (%d sweeps)",

@@ -65,8 +65,8 @@ def bad_inputs(tmp_path):
         (["{nan}", "-n", "10"], 1, "NaN or infinite"),
         (["--square", "-n", "0"], 1, "n must be a positive integer"),
         (["--square", "-n", "-3"], 1, "n must be a positive integer"),
-        (["--square", "-n", "2.5"], 2, "invalid int value"),
-        (["--square", "-n", "many"], 2, "invalid int value"),
+        (["--square", "-n", "2.5"], 2, "expected an integer"),
+        (["--square", "-n", "many"], 2, "expected an integer"),
         (["--square", "-n", "10", "--eps", "0"], 1, "eps must be a positive"),
         (["--square", "-n", "10", "--eps", "-0.1"], 1, "eps must be a positive"),
         (["--square", "-n", "10", "--quad-ratio", "1/0"], 2, "fraction"),
@@ -119,3 +119,45 @@ def test_console_script_prints_no_traceback(tmp_path):
     )
     assert result.returncode == 1
     assert result.stderr.strip().count("\n") == 0 and "not found" in result.stderr
+
+
+def test_two_classes_write_class_labels(tmp_path):
+    out = tmp_path / "two.ply"
+    assert main(["sample", "--square", "-n", "60,40", "-o", str(out), "-q", "--max-iter", "4"]) == 0
+    samples = load_samples(out)
+    assert samples.points.shape == (100, 3)
+    np.testing.assert_array_equal(np.bincount(samples.classes), [60, 40])
+    assert samples.settings["counts"] == [60, 40] and samples.settings["weights"] == [0.25, 0.25, 0.5]
+
+
+def test_combos_and_weights_reach_the_sampler(tmp_path):
+    out = tmp_path / "three.npz"
+    args = ["sample", "--square", "-n", "30,30,30", "--combos", "all", "--weights", "1,1,1,2,2,2,9"]
+    assert main(args + ["-o", str(out), "-q", "--max-iter", "3"]) == 0
+    settings = load_samples(out).settings
+    assert settings["combos"] == ["0+1", "0+2", "1+2", "0+1+2"]
+    np.testing.assert_allclose(settings["weights"], np.array([1, 1, 1, 2, 2, 2, 9]) / 18)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["-n", "10,abc"], "expected an integer or integers like 1000,1000"),
+        (["-n", "10,0"], "count of class 1 must be a positive integer"),
+        (["-n", "10,10", "--combos", "0+3"], "names class 3"),
+        (["-n", "10,10", "--weights", "1,1"], "one value per measure"),
+        (["-n", "10,10", "--weights", "1,-1,1"], "non-negative"),
+        (["-n", "10,10", "--weights", "0,0,0"], "not all be zero"),
+        (["-n", "10,10", "--weights", "1,x,1"], "expected numbers like 1,1,2"),
+    ],
+)
+def test_bad_class_arguments(tmp_path, capsys, args, message):
+    out = tmp_path / "out.npz"
+    try:
+        status = main(["sample", "--square", *args, "-o", str(out)])
+    except SystemExit as exit_info:
+        status = exit_info.code
+    assert status in (1, 2)
+    err = capsys.readouterr().err.strip()
+    assert message in err and err.count("\n") == 0
+    assert not out.exists()

@@ -182,4 +182,3 @@ def test_too_many_samples_for_the_quadrature_are_rejected():
 def test_unknown_setting_is_rejected():
     with pytest.raises(TypeError, match="unknown sampler setting"):
         surfwbn.sample(unit_square(), 10, epsilon=0.2)
-
