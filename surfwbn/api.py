@@ -7,6 +7,7 @@ import os
 from collections.abc import Callable, Sequence
 
 from .classes import class_spec
+from .density import DensityLike
 from .io import load_surface
 from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
 from .surface import Surface
@@ -21,6 +22,7 @@ def sample(
     combos: str | Sequence[Sequence[int]] = "union",
     weights: Sequence[float] | None = None,
     random_weights: bool = False,
+    density: DensityLike | Sequence[DensityLike] = None,
     config: SamplerConfig | None = None,
     seed: SeedLike = None,
     callback: Callable[[SamplerState], None] | None = None,
@@ -43,6 +45,10 @@ def sample(
         defaults (e.g. (1, 1, 2) / 4 for two classes and their union) when omitted.
     random_weights : bool
         Random factors r_i on the weights at each iteration (Eq. 16).
+    density : callable, (n_v,) array, or a list of one per class, optional
+        Target density: ``density(points)`` of (m, 3) positions, or one value per mesh
+        vertex; a combined class follows the mean of its members' densities. Uniform
+        when omitted. :func:`surfwbn.density.image_density` makes one from an image.
     config : SamplerConfig, optional
         Sampler settings; defaults to ``SamplerConfig()``.
     seed : None, int or numpy.random.Generator
@@ -76,4 +82,4 @@ def sample(
         config = dataclasses.replace(config, **settings)
     if not isinstance(surface, Surface):
         surface = load_surface(surface)
-    return sample_surface(surface, spec, config, seed=seed, callback=callback)
+    return sample_surface(surface, spec, config, density=density, seed=seed, callback=callback)

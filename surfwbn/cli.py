@@ -42,6 +42,22 @@ def _floats(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(f"expected numbers like 1,1,2, got {text!r}") from None
 
 
+def _load_vertex_density(path: Path, n_classes: int):
+    import numpy as np
+
+    if not path.is_file():
+        raise FileNotFoundError(f"density file not found: {path}")
+    try:
+        values = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{path}: could not read a .npy array ({error})") from None
+    if values.ndim == 2:
+        if len(values) != n_classes:
+            raise ValueError(f"{path}: {len(values)} density rows for {n_classes} classes")
+        return list(values)
+    return values
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="surfwbn", description="Wasserstein blue-noise sampling of surfaces.")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -72,6 +88,14 @@ def _build_parser() -> argparse.ArgumentParser:
         "--random-weights", action="store_true", help="random factors r_i on the weights (Eq. 16)"
     )
     sample.add_argument(
+        "--density",
+        type=Path,
+        help="target density as a .npy of one value per mesh vertex, (n_v,) for all classes or (k, n_v)",
+    )
+    sample.add_argument(
+        "--density-image", type=Path, help="with --square: a grayscale image, dark = dense (stippling)"
+    )
+    sample.add_argument(
         "-o", "--output", type=Path, required=True, help="output file: .npz, .ply, .xyz or .csv"
     )
     sample.add_argument("--eps", type=float, help="entropic regularisation relative to area/n (default 0.25)")
@@ -91,6 +115,7 @@ def _run_sample(args: argparse.Namespace) -> int:
 
     from .api import sample
     from .classes import class_spec
+    from .density import image_density
     from .io import bundled_mesh_path, check_output_path, load_surface, save_samples
     from .sampler import SamplerConfig
     from .surface import unit_square
@@ -116,6 +141,15 @@ def _run_sample(args: argparse.Namespace) -> int:
     spec = class_spec(
         args.count, combos=args.combos, weights=args.weights, random_weights=args.random_weights
     )
+    if args.density is not None and args.density_image is not None:
+        raise ValueError("give either --density or --density-image, not both")
+    if args.density_image is not None and not args.square:
+        raise ValueError("--density-image applies to --square only; use --density with a mesh")
+    density = None
+    if args.density_image is not None:
+        density = image_density(args.density_image)
+    elif args.density is not None:
+        density = _load_vertex_density(args.density, spec.n_classes)
     if args.square:
         surface, source = unit_square(), "unit square"
     else:
@@ -141,6 +175,7 @@ def _run_sample(args: argparse.Namespace) -> int:
             combos=spec.combos,
             weights=spec.weights,
             random_weights=spec.random_weights,
+            density=density,
             config=config,
             seed=args.seed,
             callback=report,

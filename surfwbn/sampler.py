@@ -37,6 +37,7 @@ from scipy.spatial import cKDTree
 from ._validate import positive_float, positive_int, unit_interval
 from .classes import ClassSpec, Measure, build_measures, class_spec
 from .cost import NeighbourTable, crease_corrected_cost, euclidean_cost, neighbour_count, neighbour_table
+from .density import DensityLike, density_masses
 from .projection import SurfaceProjector, build_projector, project
 from .quadrature import Quadrature, cluster_sums, quadrature_spacing, surface_quadrature
 from .surface import Surface, principal_frame, refine
@@ -320,7 +321,11 @@ def _check_memory(m: int, config: SamplerConfig) -> None:
 
 
 def prepare(
-    surface: Surface, counts: int | Sequence[int] | ClassSpec, config: SamplerConfig | None = None
+    surface: Surface,
+    counts: int | Sequence[int] | ClassSpec,
+    config: SamplerConfig | None = None,
+    *,
+    density: DensityLike | Sequence[DensityLike] = None,
 ) -> SamplingProblem:
     """Build the quadrature, the measures and the projector for sampling.
 
@@ -330,6 +335,10 @@ def prepare(
     counts : int, sequence of int or ClassSpec
         Samples per class (an int: one class), or a full class specification.
     config : SamplerConfig, optional
+    density : density, or a list of one per class, optional
+        Target density (see :func:`surfwbn.density.density_masses`): a callable of
+        positions or one value per vertex; one density serves every class; uniform when
+        omitted.
 
     Returns
     -------
@@ -355,7 +364,22 @@ def prepare(
     # the projector needs pieces smaller than the sample spacing only, not the quadrature's
     pieces = refine(surface, 0.5 * quadrature_spacing(surface.area, n))
     projector = build_projector(surface, pieces, candidates=4)
-    class_masses = [quadrature.masses] * spec.n_classes
+    if isinstance(density, (list, tuple)):
+        if len(density) != spec.n_classes:
+            raise ValueError(f"give one density per class ({spec.n_classes}), got {len(density)}")
+        densities = list(density)
+    else:
+        densities = [density] * spec.n_classes
+    class_masses = [
+        density_masses(
+            d,
+            surface,
+            quadrature,
+            projector,
+            name=f"density of class {c}" if spec.n_classes > 1 else "density",
+        )
+        for c, d in enumerate(densities)
+    ]
     measures, classes = build_measures(spec, class_masses, surface.area, config.eps, config.cutoff)
     return SamplingProblem(
         surface=surface,
@@ -559,6 +583,7 @@ def sample_surface(
     counts: int | Sequence[int] | ClassSpec,
     config: SamplerConfig | None = None,
     *,
+    density: DensityLike | Sequence[DensityLike] = None,
     seed: SeedLike = None,
     callback: Callable[[SamplerState], None] | None = None,
 ) -> SampleResult:
@@ -570,6 +595,8 @@ def sample_surface(
     counts : int, sequence of int or ClassSpec
         Exact number of samples (per class).
     config : SamplerConfig, optional
+    density : density, or a list of one per class, optional
+        See :func:`prepare`.
     seed : None, int or numpy.random.Generator
         Same seed, same output.
     callback : callable, optional
@@ -580,7 +607,7 @@ def sample_surface(
     SampleResult
     """
     start = time.perf_counter()
-    problem = prepare(surface, counts, config)
+    problem = prepare(surface, counts, config, density=density)
     state = initial_state(problem, seed)
     cap = problem.config.iteration_cap(problem.spec.n_classes)
     while state.iteration < cap and not state.converged:

@@ -1,0 +1,146 @@
+"""Target densities: where a class should be denser (the paper's adaptive sampling, Fig. 10).
+
+A density is given as a callable of positions, as one value per mesh vertex (interpolated
+linearly over the faces), or, for the unit square, as a grayscale image (dark is dense, as
+in stippling). It is evaluated at the quadrature points and multiplies their area masses.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .projection import SurfaceProjector, project
+from .quadrature import Quadrature
+from .surface import Surface
+
+__all__ = ["DensityLike", "density_masses", "image_density"]
+
+DensityLike = Callable[[np.ndarray], np.ndarray] | np.ndarray | None
+
+
+def _vertex_interpolation(
+    surface: Surface, projector: SurfaceProjector, values: np.ndarray, points: np.ndarray
+):
+    projection = project(projector, points)
+    corners = surface.vertices[surface.faces[projection.face_index]]
+    e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    offset = projection.points - corners[:, 0]
+    d11, d12, d22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+    r1, r2 = (offset * e1).sum(1), (offset * e2).sum(1)
+    determinant = d11 * d22 - d12 * d12
+    beta = (d22 * r1 - d12 * r2) / determinant
+    gamma = (d11 * r2 - d12 * r1) / determinant
+    at_corners = values[surface.faces[projection.face_index]]
+    return (1 - beta - gamma) * at_corners[:, 0] + beta * at_corners[:, 1] + gamma * at_corners[:, 2]
+
+
+def density_masses(
+    density: DensityLike,
+    surface: Surface,
+    quadrature: Quadrature,
+    projector: SurfaceProjector,
+    *,
+    name: str = "density",
+) -> np.ndarray:
+    """Quadrature masses of a target density: area mass times density, normalised.
+
+    Parameters
+    ----------
+    density : callable, (n_v,) float array or None
+        ``density(points)`` for (m, 3) points returning (m,) values; or one value per
+        vertex of the surface; None for uniform.
+    surface : Surface
+    quadrature : Quadrature
+    projector : SurfaceProjector
+        Locates quadrature points on faces for per-vertex values.
+    name : str
+        How errors name the density.
+
+    Returns
+    -------
+    (m,) float array
+        Non-negative, summing to 1.
+
+    Raises
+    ------
+    ValueError
+        A per-vertex array of the wrong length; NaN, infinite or negative values; a
+        density that is zero everywhere.
+    """
+    if density is None:
+        return quadrature.masses
+    if callable(density):
+        values = np.asarray(density(quadrature.points), dtype=np.float64).ravel()
+        if values.shape != (quadrature.size,):
+            raise ValueError(f"{name} callable must return one value per point, got shape {values.shape}")
+    else:
+        per_vertex = np.asarray(density, dtype=np.float64).ravel()
+        if per_vertex.shape != (len(surface.vertices),):
+            raise ValueError(
+                f"{name} must have one value per vertex ({len(surface.vertices)}), got {per_vertex.size}"
+            )
+        if not np.all(np.isfinite(per_vertex)) or per_vertex.min() < 0:
+            raise ValueError(f"{name} must be finite and non-negative")
+        values = _vertex_interpolation(surface, projector, per_vertex, quadrature.points)
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"{name} has NaN or infinite values")
+    if values.min() < 0:
+        raise ValueError(f"{name} must be non-negative, got a minimum of {values.min():.3g}")
+    masses = quadrature.masses * np.maximum(values, 0)
+    total = masses.sum()
+    if total <= 0:
+        raise ValueError(f"{name} is zero everywhere on the surface")
+    return masses / total
+
+
+def image_density(path: str | Path) -> Callable[[np.ndarray], np.ndarray]:
+    """A density on the unit square from a grayscale image: dark pixels are dense.
+
+    The image covers [0, 1]^2 with its top row at y = 1; density = 1 - luminance in [0, 1],
+    bilinearly interpolated.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Any image matplotlib can read (PNG; JPEG with Pillow).
+
+    Returns
+    -------
+    callable
+        ``density(points)`` for (m, 3) points of the square.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        A missing or unreadable image.
+    """
+    import matplotlib.image
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"density image not found: {path}")
+    try:
+        pixels = np.asarray(matplotlib.image.imread(path), dtype=np.float64)
+    except Exception as error:  # matplotlib and Pillow raise many types
+        raise ValueError(f"{path}: could not read an image ({type(error).__name__})") from None
+    if pixels.ndim == 3:
+        pixels = pixels[..., :3] @ np.array([0.299, 0.587, 0.114])
+    if pixels.max() > 1:
+        pixels = pixels / 255.0
+    darkness = 1.0 - pixels[::-1]  # row 0 at y = 0
+    rows, cols = darkness.shape
+
+    def density(points: np.ndarray) -> np.ndarray:
+        x = np.clip(points[:, 0] * cols - 0.5, 0, cols - 1)
+        y = np.clip(points[:, 1] * rows - 0.5, 0, rows - 1)
+        x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+        x1, y1 = np.minimum(x0 + 1, cols - 1), np.minimum(y0 + 1, rows - 1)
+        fx, fy = x - x0, y - y0
+        top = darkness[y0, x0] * (1 - fx) + darkness[y0, x1] * fx
+        bottom = darkness[y1, x0] * (1 - fx) + darkness[y1, x1] * fx
+        return top * (1 - fy) + bottom * fy
+
+    return density
