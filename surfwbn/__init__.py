@@ -5,11 +5,26 @@ The main entry point is :func:`sample`::
     import surfwbn
     result = surfwbn.sample("bunny.obj", 5000, seed=0)
     result.points, result.normals, result.face_index
+
+    two = surfwbn.sample("bunny.obj", [2000, 2000], seed=0)   # two classes and their union
+    two.classes
 """
 
 from .api import sample
+from .classes import ClassSpec, class_spec
+from .density import image_density
 from .sampler import SamplerConfig, SampleResult
 from .surface import Surface, make_surface, unit_square
 
-__all__ = ["sample", "SampleResult", "SamplerConfig", "Surface", "make_surface", "unit_square"]
+__all__ = [
+    "sample",
+    "SampleResult",
+    "SamplerConfig",
+    "ClassSpec",
+    "class_spec",
+    "image_density",
+    "Surface",
+    "make_surface",
+    "unit_square",
+]
 __version__ = "0.1.0"

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import Delaunay, cKDTree
 
+from .quadrature import cluster_sums
+
 __all__ = [
     "SpacingStats",
     "hex_spacing",
@@ -23,6 +25,7 @@ __all__ = [
     "bond_orientational_order",
     "interior_mask_square",
     "low_frequency_power",
+    "conflicts_ratio",
 ]
 
 
@@ -215,3 +218,49 @@ def low_frequency_power(points_2d: np.ndarray, *, radius: float = 0.5) -> float:
     phase = 2 * np.pi * points_2d @ waves.T
     power = (np.cos(phase).sum(axis=0) ** 2 + np.sin(phase).sum(axis=0) ** 2) / n
     return float(power.mean())
+
+
+def _voronoi_centroids(points: np.ndarray, quad_points: np.ndarray, quad_masses: np.ndarray) -> np.ndarray:
+    _, owner = cKDTree(points).query(quad_points, k=1)
+    mass = np.bincount(owner, weights=quad_masses, minlength=len(points))
+    sums = cluster_sums(owner, quad_masses, quad_points, len(points))
+    centroids = points.copy()
+    has_mass = mass > 0
+    centroids[has_mass] = sums[has_mass] / mass[has_mass, None]
+    return centroids
+
+
+def conflicts_ratio(
+    points: np.ndarray, classes: np.ndarray, quad_points: np.ndarray, quad_masses: np.ndarray
+) -> float:
+    """How far apart the Voronoi centroids of a sample are in its class and in the union.
+
+    .. math::
+
+        R = \\frac{\\sum_{i, j} \\lVert C^I(x_i^j) - C^C(x_i^j) \\rVert}{\\sum_{i, j} D(x_i^j)}
+
+    with C^I the centroid of the sample's Voronoi cell among its own class, C^C among all
+    samples, and D the distance to its nearest neighbour among all samples (Qin et al.
+    2017, Section 4, Fig. 9). Cells are measured on a dense quadrature.
+
+    Parameters
+    ----------
+    points : (N, 3) float array
+    classes : (N,) int array
+    quad_points : (m, 3) float array
+        A dense area-weighted quadrature of the domain (m >> N).
+    quad_masses : (m,) float array
+
+    Returns
+    -------
+    float
+        0 when no class pulls a sample elsewhere than the union does.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    union = _voronoi_centroids(points, quad_points, quad_masses)
+    own = np.empty_like(points)
+    for c in np.unique(classes):
+        members = classes == c
+        own[members] = _voronoi_centroids(points[members], quad_points, quad_masses)
+    distance, _ = cKDTree(points).query(points, k=2)
+    return float(np.linalg.norm(own - union, axis=1).sum() / distance[:, 1].sum())

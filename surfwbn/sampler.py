@@ -17,6 +17,8 @@ every sample towards the barycentre of the mass it receives (Eq. 15),
 
 and projects it back onto the surface. Dividing by the received mass rather than the
 nominal 1/n of Eq. 15 keeps samples on the domain when the plan is not fully converged.
+With several classes (Section 3.2) there is one plan per class and combined class, and
+each sample moves to the weighted mean of the barycentres of its measures (Eq. 16).
 
 The loop is exposed as :func:`prepare`, :func:`initial_state` and :func:`step` so that a
 viewer can drive it one iteration at a time; :func:`sample_surface` runs it to the end.

@@ -106,3 +106,29 @@ def test_random_weights_are_seeded():
     plain = surfwbn.sample(surfwbn.unit_square(), [100, 100], seed=3, max_iter=8)
     np.testing.assert_array_equal(first.points, again.points)
     assert not np.allclose(first.points, plain.points)
+
+
+def test_conflicts_ratio_is_far_below_random(two_classes):
+    from surfwbn.analysis import conflicts_ratio
+    from surfwbn.quadrature import square_grid_quadrature
+
+    dense = square_grid_quadrature(250**2)
+    ours = conflicts_ratio(two_classes.points, two_classes.classes, dense.points, dense.masses)
+    rng = np.random.default_rng(0)
+    scattered = np.column_stack([rng.random((2000, 2)), np.zeros(2000)])
+    reference = conflicts_ratio(scattered, two_classes.classes, dense.points, dense.masses)
+    assert 0 < ours < 0.3 * reference
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("counts", "combos", "weights"), [([1024] * 3, "all", None), ([512] * 7, "union", None)]
+)
+def test_three_and_seven_classes(counts, combos, weights):
+    result = surfwbn.sample(surfwbn.unit_square(), counts, combos=combos, weights=weights, seed=0)
+    # random points: delta_avg about 0.5, low-frequency power about 1
+    for c in range(len(counts)):
+        points = result.points[result.classes == c]
+        assert _stats(points).delta_avg > 0.7
+        assert low_frequency_power(points) < 0.3
+    assert _stats(result.points).delta_avg > 0.8

@@ -1,0 +1,156 @@
+"""Multi-class sampling: the paper's Table II setting, its Fig. 11 on the bunny, and the
+conflicts ratio of Fig. 9 against eps.
+
+    python benchmarks/bench_classes.py [--meshes DIR] [--out FILE]
+
+Table II: 512 samples per class, sampling ratio 1/16, 2 classes (and their union),
+3 classes (every subset), 7 classes (and their union); the paper's GPU figures beside.
+Each case runs in a fresh process so that its peak memory is its own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import resource
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+DEFAULT_MESHES = HERE.parents[1] / "shared" / "data" / "meshes"
+PAPER_TABLE_II = {2: (14.670, 128.11), 3: (37.553, 288.11), 7: (212.133, 448.31)}
+
+
+def _stats(points, area, planar):
+    from surfwbn.analysis import interior_mask_square, spacing_stats
+
+    mask = interior_mask_square(points) if planar else None
+    stats = spacing_stats(points, area, mask=mask)
+    return {"delta_min": stats.delta_min, "delta_avg": stats.delta_avg}
+
+
+def _run(case: dict) -> dict:
+    import surfwbn
+    from surfwbn.io import load_surface
+
+    planar = case["mesh"] is None
+    surface = surfwbn.unit_square() if planar else load_surface(case["mesh"])
+    baseline = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    start = time.perf_counter()
+    result = surfwbn.sample(
+        surface,
+        case["counts"],
+        combos=case["combos"],
+        seed=0,
+        quad_ratio=case.get("quad_ratio", 1 / 8),
+        **({"eps": case["eps"]} if "eps" in case else {}),
+    )
+    seconds = time.perf_counter() - start
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - baseline
+    row = {
+        **case,
+        "mesh": "unit square" if planar else Path(case["mesh"]).stem,
+        "seconds": seconds,
+        "peak_memory_mb": peak,
+        "iterations": result.iterations,
+    }
+    row["classes"] = [
+        _stats(result.points[result.classes == c], surface.area, planar) for c in range(len(case["counts"]))
+    ]
+    row["union"] = _stats(result.points, surface.area, planar)
+    if case.get("conflicts"):
+        from surfwbn.analysis import conflicts_ratio
+        from surfwbn.quadrature import square_grid_quadrature
+
+        dense = square_grid_quadrature(250**2)
+        row["conflicts_ratio"] = conflicts_ratio(result.points, result.classes, dense.points, dense.masses)
+    return row
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--meshes", type=Path, default=DEFAULT_MESHES)
+    parser.add_argument("--out", type=Path, default=HERE / "results" / "classes.json")
+    args = parser.parse_args(argv)
+    table_ii = [
+        {
+            "group": "table2",
+            "mesh": None,
+            "counts": [512] * k,
+            "combos": "all" if k == 3 else "union",
+            "quad_ratio": 1 / 16,
+        }
+        for k in (2, 3, 7)
+    ]
+    conflicts = [
+        {
+            "group": "conflicts",
+            "mesh": None,
+            "counts": [500, 500],
+            "combos": "union",
+            "eps": eps,
+            "conflicts": True,
+        }
+        for eps in (0.1, 0.25, 0.6)
+    ]
+    bunny = args.meshes / "stanford-bunny.obj"
+    figure_11 = []
+    if bunny.is_file():
+        figure_11 = [
+            {"group": "fig11", "mesh": str(bunny), "counts": counts, "combos": "union"}
+            for counts in ([2000, 2000], [2000], [4000])
+        ]
+    context = multiprocessing.get_context("spawn")
+    rows = []
+    for case in table_ii + conflicts + figure_11:
+        with context.Pool(1) as pool:
+            rows.append(pool.apply(_run, (case,)))
+        print(
+            f"  done: {case['group']} {case['counts'][:3]}{'...' if len(case['counts']) > 3 else ''}",
+            file=sys.stderr,
+        )
+
+    print("Table II (512 per class, ratio 1/16)")
+    print(
+        f"{'classes':>8}{'time s':>9}{'paper s':>9}{'MB':>7}{'paper MB':>10}{'iter':>6}"
+        f"{'class d_avg':>13}{'union d_avg':>13}"
+    )
+    for row in rows:
+        if row["group"] == "table2":
+            k = len(row["counts"])
+            paper_s, paper_mb = PAPER_TABLE_II[k]
+            class_avg = np.mean([c["delta_avg"] for c in row["classes"]])
+            print(
+                f"{k:>8}{row['seconds']:>9.2f}{paper_s:>9.2f}{row['peak_memory_mb']:>7.0f}{paper_mb:>10.0f}"
+                f"{row['iterations']:>6}{class_avg:>13.3f}{row['union']['delta_avg']:>13.3f}"
+            )
+    print("\nConflicts ratio, two classes of 500 on the square")
+    for row in rows:
+        if row["group"] == "conflicts":
+            print(f"  eps {row['eps']:<5} R = {row['conflicts_ratio']:.3f}")
+    if figure_11:
+        print("\nBunny (Fig. 11): delta_min / delta_avg")
+        for row in rows:
+            if row["group"] == "fig11":
+                parts = [
+                    f"class {c}: {s['delta_min']:.3f} / {s['delta_avg']:.3f}"
+                    for c, s in enumerate(row["classes"])
+                ]
+                union = row["union"]
+                print(
+                    f"  {row['counts']}: "
+                    + ", ".join(parts)
+                    + f", union: {union['delta_min']:.3f} / {union['delta_avg']:.3f}"
+                    f" ({row['seconds']:.1f} s)"
+                )
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(rows, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
