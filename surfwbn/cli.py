@@ -42,20 +42,31 @@ def _floats(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(f"expected numbers like 1,1,2, got {text!r}") from None
 
 
-def _load_vertex_density(path: Path, n_classes: int):
+def _load_vertex_density(text: str, mesh: Path | None, n_classes: int):
     import numpy as np
 
-    if not path.is_file():
-        raise FileNotFoundError(f"density file not found: {path}")
-    try:
-        values = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as error:
-        raise ValueError(f"{path}: could not read a .npy array ({error})") from None
-    if values.ndim == 2:
-        if len(values) != n_classes:
-            raise ValueError(f"{path}: {len(values)} density rows for {n_classes} classes")
-        return list(values)
-    return values
+    from .io import load_vertex_attribute
+
+    if text.lower().endswith(".npy"):
+        path = Path(text)
+        if not path.is_file():
+            raise FileNotFoundError(f"density file not found: {path}")
+        try:
+            values = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as error:
+            raise ValueError(f"{path}: could not read a .npy array ({error})") from None
+        if values.ndim == 2:
+            if len(values) != n_classes:
+                raise ValueError(f"{path}: {len(values)} density rows for {n_classes} classes")
+            return list(values)
+        return values
+    if mesh is None or mesh.suffix.lower() != ".ply":
+        raise ValueError(f"--density {text!r}: a vertex property needs a PLY mesh (or give a .npy file)")
+    names = [name.strip() for name in text.split(",")]
+    if len(names) not in (1, n_classes):
+        raise ValueError(f"--density names {len(names)} properties for {n_classes} classes")
+    values = [load_vertex_attribute(mesh, name) for name in names]
+    return values if len(values) > 1 else values[0]
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -89,8 +100,8 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     sample.add_argument(
         "--density",
-        type=Path,
-        help="target density as a .npy of one value per mesh vertex, (n_v,) for all classes or (k, n_v)",
+        help="target density: a .npy of one value per mesh vertex, (n_v,) for all classes or (k, n_v); "
+        "or the name of a vertex property of the PLY mesh (names separated by commas: one per class)",
     )
     sample.add_argument(
         "--density-image", type=Path, help="with --square: a grayscale image, dark = dense (stippling)"
@@ -149,7 +160,7 @@ def _run_sample(args: argparse.Namespace) -> int:
     if args.density_image is not None:
         density = image_density(args.density_image)
     elif args.density is not None:
-        density = _load_vertex_density(args.density, spec.n_classes)
+        density = _load_vertex_density(args.density, args.mesh, spec.n_classes)
     if args.square:
         surface, source = unit_square(), "unit square"
     else:

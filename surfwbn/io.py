@@ -35,6 +35,7 @@ __all__ = [
     "load_samples",
     "check_output_path",
     "bundled_mesh_path",
+    "load_vertex_attribute",
 ]
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")
@@ -95,6 +96,37 @@ def load_surface(path: str | os.PathLike) -> Surface:
         return make_surface(np.asarray(loaded.vertices), np.asarray(faces))
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from None
+
+
+def load_vertex_attribute(path: str | os.PathLike, name: str) -> np.ndarray:
+    """One scalar vertex property of a PLY mesh, in the vertex order of :func:`load_surface`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A ``.ply`` file.
+    name : str
+        The vertex property, e.g. ``density``.
+
+    Returns
+    -------
+    (n_v,) float array
+
+    Raises
+    ------
+    ValueError
+        If the file is not a PLY or has no such vertex property (the message lists those
+        it has).
+    """
+    path = Path(path)
+    _readable_file(path, "mesh file")
+    if path.suffix.lower() != ".ply":
+        raise ValueError(f"{path}: vertex attributes are read from PLY files only")
+    columns, _ = _read_ply_vertices(path)
+    if name not in columns:
+        present = ", ".join(c for c in columns if c not in ("x", "y", "z", "points")) or "none"
+        raise ValueError(f"{path}: no vertex property {name!r} (it has: {present})")
+    return np.asarray(columns[name], dtype=np.float64).ravel()
 
 
 @dataclass(frozen=True)

@@ -102,3 +102,22 @@ def test_cli_density_errors(tmp_path, capsys):
         err = capsys.readouterr().err.strip()
         assert message in err and err.count("\n") == 0
         assert not out.exists()
+
+
+def test_density_from_a_ply_vertex_property(tmp_path, capsys):
+    import trimesh
+    from trimesh.exchange.ply import export_ply
+
+    from surfwbn.io import load_samples, load_vertex_attribute
+
+    mesh = trimesh.creation.icosphere(subdivisions=3)
+    mesh.vertex_attributes["weight"] = np.where(mesh.vertices[:, 2] > 0, 3.0, 1.0)
+    path = tmp_path / "sphere.ply"
+    path.write_bytes(export_ply(mesh, vertex_normal=False, include_attributes=True))
+    np.testing.assert_array_equal(load_vertex_attribute(path, "weight"), mesh.vertex_attributes["weight"])
+    out = tmp_path / "o.npz"
+    assert main(["sample", str(path), "-n", "400", "--density", "weight", "-o", str(out), "-q"]) == 0
+    upper = np.mean(load_samples(out).points[:, 2] > 0)
+    assert upper == pytest.approx(0.75, abs=0.03)
+    assert main(["sample", str(path), "-n", "400", "--density", "nothing", "-o", str(out), "-q"]) == 1
+    assert "no vertex property 'nothing' (it has: weight)" in capsys.readouterr().err
