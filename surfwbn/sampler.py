@@ -255,6 +255,8 @@ class SampleResult:
         The entropic regularisation of each measure in squared length units.
     seconds : float
         Wall time of the run.
+    area : float
+        Area of the surface sampled.
     """
 
     points: np.ndarray
@@ -270,20 +272,23 @@ class SampleResult:
     quadrature_size: int
     eps_absolute: tuple[float, ...]
     seconds: float
+    area: float
 
     @property
     def n(self) -> int:
         """Number of samples."""
         return len(self.points)
 
-    def class_radii(self, area: float) -> np.ndarray:
-        """Approximate disk radius of each class, shape (k,): half its hexagonal spacing.
+    @property
+    def class_radii(self) -> np.ndarray:
+        """Approximate disk radius of each class, shape (k,), in length units.
 
-        An object of this radius placed at each sample of a class just touches its
-        neighbours of the same class (uniform density; ``area`` is the surface's).
+        Half the hexagonal spacing of the class on the surface, sqrt(2 A / (sqrt(3) n_c)) / 2:
+        an object of this radius at each sample of a class about touches its neighbours of
+        the same class (for a uniform density).
         """
         counts = np.asarray(self.spec.counts, dtype=np.float64)
-        return 0.5 * np.sqrt(2.0 * area / (np.sqrt(3.0) * counts))
+        return 0.5 * np.sqrt(2.0 * self.area / (np.sqrt(3.0) * counts))
 
     def settings(self) -> dict[str, object]:
         """The run's parameters as a flat dict (for file metadata)."""
@@ -298,6 +303,7 @@ class SampleResult:
             iterations=self.iterations,
             quadrature_size=self.quadrature_size,
             eps_absolute=list(self.eps_absolute),
+            class_radii=self.class_radii.tolist(),
         )
         return values
 
@@ -637,4 +643,5 @@ def sample_surface(
         quadrature_size=problem.quadrature.size,
         eps_absolute=tuple(measure.eps for measure in problem.measures),
         seconds=time.perf_counter() - start,
+        area=surface.area,
     )

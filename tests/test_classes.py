@@ -94,7 +94,7 @@ def test_weight_trade_off_of_figure_six(two_classes):
 def test_different_sizes_run_and_report_radii():
     result = surfwbn.sample(surfwbn.unit_square(), [62, 250, 1000], seed=0)
     assert [int((result.classes == c).sum()) for c in range(3)] == [62, 250, 1000]
-    radii = result.class_radii(1.0)
+    radii = result.class_radii
     np.testing.assert_allclose(radii[0] / radii[2], np.sqrt(1000 / 62))
     # the class of the largest objects keeps blue noise (the paper's Fig. 1)
     assert _stats(result.points[result.classes == 0]).delta_avg > 0.8
