@@ -31,13 +31,11 @@ def positive_float(value: object, name: str) -> float:
     return number
 
 
-def unit_interval(value: object, name: str, *, closed_low: bool = False) -> float:
-    """Return ``value`` as a float in (0, 1] (or [0, 1] when ``closed_low``), else raise."""
+def unit_interval(value: object, name: str) -> float:
+    """Return ``value`` as a float in (0, 1], else raise."""
     number = float(value)  # type: ignore[arg-type]
-    low_ok = number >= 0 if closed_low else number > 0
-    if not (np.isfinite(number) and low_ok and number <= 1):
-        interval = "[0, 1]" if closed_low else "(0, 1]"
-        raise ValueError(f"{name} must lie in {interval}, got {value!r}")
+    if not (np.isfinite(number) and 0 < number <= 1):
+        raise ValueError(f"{name} must lie in (0, 1], got {value!r}")
     return number
 
 
@@ -50,16 +48,3 @@ def points_array(values: object, name: str, *, dim: int = 3) -> np.ndarray:
         bad = int(np.count_nonzero(~np.isfinite(array).all(axis=1)))
         raise ValueError(f"{name} contains {bad} rows with NaN or infinite coordinates")
     return np.ascontiguousarray(array)
-
-
-def masses_array(values: object, name: str, size: int) -> np.ndarray:
-    """Return ``values`` as a non-negative ``(size,)`` float64 array summing to 1, else raise."""
-    array = np.asarray(values, dtype=np.float64)
-    if array.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got {array.shape}")
-    if not np.all(np.isfinite(array)) or np.any(array < 0):
-        raise ValueError(f"{name} must be finite and non-negative")
-    total = array.sum()
-    if not np.isclose(total, 1.0, rtol=1e-6, atol=0):
-        raise ValueError(f"{name} must sum to 1, got {total:.6g}")
-    return array

@@ -177,11 +177,6 @@ class SamplingProblem:
         """Number of samples of all classes."""
         return len(self.classes)
 
-    @property
-    def hex_spacing(self) -> float:
-        """Nearest-neighbour distance of a hexagonal layout of all samples on the area."""
-        return float(np.sqrt(2 * self.surface.area / (np.sqrt(3) * self.n)))
-
 
 @dataclass(frozen=True)
 class SamplerState:

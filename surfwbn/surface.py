@@ -42,12 +42,6 @@ class Surface:
     area: float
     planar_square: bool = False
 
-    @property
-    def bounding_box_diagonal(self) -> float:
-        """Length of the diagonal of the axis-aligned bounding box of the used vertices."""
-        used = self.vertices[np.unique(self.faces)]
-        return float(np.linalg.norm(used.max(axis=0) - used.min(axis=0)))
-
 
 def _triangle_cross(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     corners = vertices[faces]
