@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import Delaunay, cKDTree
 
-from .quadrature import cluster_sums
+from .quadrature import voronoi_centroids
 
 __all__ = [
     "SpacingStats",
@@ -220,16 +220,6 @@ def low_frequency_power(points_2d: np.ndarray, *, radius: float = 0.5) -> float:
     return float(power.mean())
 
 
-def _voronoi_centroids(points: np.ndarray, quad_points: np.ndarray, quad_masses: np.ndarray) -> np.ndarray:
-    _, owner = cKDTree(points).query(quad_points, k=1)
-    mass = np.bincount(owner, weights=quad_masses, minlength=len(points))
-    sums = cluster_sums(owner, quad_masses, quad_points, len(points))
-    centroids = points.copy()
-    has_mass = mass > 0
-    centroids[has_mass] = sums[has_mass] / mass[has_mass, None]
-    return centroids
-
-
 def conflicts_ratio(
     points: np.ndarray, classes: np.ndarray, quad_points: np.ndarray, quad_masses: np.ndarray
 ) -> float:
@@ -257,10 +247,10 @@ def conflicts_ratio(
         0 when no class pulls a sample elsewhere than the union does.
     """
     points = np.asarray(points, dtype=np.float64)
-    union = _voronoi_centroids(points, quad_points, quad_masses)
+    union = voronoi_centroids(points, quad_points, quad_masses)
     own = np.empty_like(points)
     for c in np.unique(classes):
         members = classes == c
-        own[members] = _voronoi_centroids(points[members], quad_points, quad_masses)
+        own[members] = voronoi_centroids(points[members], quad_points, quad_masses)
     distance, _ = cKDTree(points).query(points, k=2)
     return float(np.linalg.norm(own - union, axis=1).sum() / distance[:, 1].sum())

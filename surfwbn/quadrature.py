@@ -25,6 +25,7 @@ __all__ = [
     "square_grid_quadrature",
     "quadrature_spacing",
     "cluster_sums",
+    "voronoi_centroids",
     "PIECE_EDGE",
 ]
 
@@ -130,6 +131,29 @@ def cluster_sums(labels: np.ndarray, weights: np.ndarray, values: np.ndarray, co
             for axis in range(values.shape[1])
         ]
     )
+
+
+def voronoi_centroids(points: np.ndarray, quad_points: np.ndarray, quad_masses: np.ndarray) -> np.ndarray:
+    """Mass centroid of each point's Voronoi cell in a quadrature (one Lloyd step).
+
+    Parameters
+    ----------
+    points : (n, 3) float array
+    quad_points : (m, 3) float array
+    quad_masses : (m,) float array
+
+    Returns
+    -------
+    (n, 3) float array
+        The centroids; a point whose cell holds no mass keeps its position.
+    """
+    _, owner = cKDTree(points).query(quad_points, k=1, workers=-1)
+    mass = np.bincount(owner, weights=quad_masses, minlength=len(points))
+    sums = cluster_sums(owner, quad_masses, quad_points, len(points))
+    centroids = np.array(points, dtype=np.float64)
+    has_mass = mass > 0
+    centroids[has_mass] = sums[has_mass] / mass[has_mass, None]
+    return centroids
 
 
 def _merge(

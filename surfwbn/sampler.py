@@ -34,14 +34,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ._validate import positive_float, positive_int, unit_interval
 from .classes import ClassSpec, Measure, build_measures, class_spec
 from .cost import NeighbourTable, crease_corrected_cost, euclidean_cost, neighbour_count, neighbour_table
 from .density import DensityLike, density_masses
 from .projection import SurfaceProjector, build_projector, project
-from .quadrature import Quadrature, cluster_sums, quadrature_spacing, surface_quadrature
+from .quadrature import Quadrature, quadrature_spacing, surface_quadrature, voronoi_centroids
 from .surface import Surface, principal_frame, refine
 from .transport import sinkhorn
 
@@ -406,17 +405,6 @@ def _morton_codes(points: np.ndarray, bits: int = 21) -> np.ndarray:
     return code
 
 
-def _lloyd_step(points: np.ndarray, quad_points: np.ndarray, quad_masses: np.ndarray) -> np.ndarray:
-    # move each point to the mass centroid of its Voronoi cell in the quadrature
-    _, owner = cKDTree(points).query(quad_points, k=1, workers=-1)
-    mass = np.bincount(owner, weights=quad_masses, minlength=len(points))
-    total = cluster_sums(owner, quad_masses, quad_points, len(points))
-    has_mass = mass > 0
-    moved = points.copy()
-    moved[has_mass] = total[has_mass] / mass[has_mass, None]
-    return moved
-
-
 def _stratified_start(points: np.ndarray, masses: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     # one point per 1/n of mass along a Morton curve laid in the principal frame
     origin, axes = principal_frame(points, masses)
@@ -473,7 +461,7 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
     union = np.mean([quadrature_masses_of(problem, c) for c in range(problem.spec.n_classes)], axis=0)
     layout = _stratified_start(quadrature.points, union, problem.n, rng)
     for _ in range(problem.config.lloyd_steps):
-        layout = _lloyd_step(layout, quadrature.points, union)
+        layout = voronoi_centroids(layout, quadrature.points, union)
     # samples are numbered class by class: take each class's places in curve order
     points = layout[np.argsort(_interleaved_labels(problem.spec.counts), kind="stable")]
     projection = project(problem.projector, points)
