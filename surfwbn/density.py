@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .projection import SurfaceProjector, project
+from .projection import SurfaceProjector, barycentric, project
 from .quadrature import Quadrature
 from .surface import Surface
 
@@ -25,15 +25,9 @@ def _vertex_interpolation(
     surface: Surface, projector: SurfaceProjector, values: np.ndarray, points: np.ndarray
 ):
     projection = project(projector, points)
-    corners = surface.vertices[surface.faces[projection.face_index]]
-    e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
-    offset = projection.points - corners[:, 0]
-    d11, d12, d22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
-    r1, r2 = (offset * e1).sum(1), (offset * e2).sum(1)
-    determinant = d11 * d22 - d12 * d12
-    beta = (d22 * r1 - d12 * r2) / determinant
-    gamma = (d11 * r2 - d12 * r1) / determinant
-    at_corners = values[surface.faces[projection.face_index]]
+    faces = surface.faces[projection.face_index]
+    beta, gamma = barycentric(surface.vertices[faces], projection.points)
+    at_corners = values[faces]
     return (1 - beta - gamma) * at_corners[:, 0] + beta * at_corners[:, 1] + gamma * at_corners[:, 2]
 
 

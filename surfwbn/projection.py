@@ -15,7 +15,7 @@ from scipy.spatial import cKDTree
 
 from .surface import RefinedSurface, Surface
 
-__all__ = ["SurfaceProjector", "build_projector", "project", "Projection"]
+__all__ = ["SurfaceProjector", "build_projector", "project", "Projection", "barycentric"]
 
 
 @dataclass(frozen=True)
@@ -26,8 +26,6 @@ class SurfaceProjector:
     ----------
     triangles : (n_f, 3, 3) float array
         Corners of the surface's faces.
-    edge_gram : (n_f, 3) float array
-        Per face, e1.e1, e1.e2, e2.e2 with e1, e2 the edges from corner 0.
     tree : scipy.spatial.cKDTree
         Over the centroids of the refinement's pieces.
     piece_face : (n_p,) int array
@@ -37,7 +35,6 @@ class SurfaceProjector:
     """
 
     triangles: np.ndarray
-    edge_gram: np.ndarray
     tree: cKDTree
     piece_face: np.ndarray
     candidates: int = 6
@@ -77,22 +74,41 @@ def build_projector(surface: Surface, refined: RefinedSurface, *, candidates: in
         Pieces examined per query point (more is slower and safer near sharp folds).
     """
     triangles = surface.vertices[surface.faces]
-    edge1 = triangles[:, 1] - triangles[:, 0]
-    edge2 = triangles[:, 2] - triangles[:, 0]
-    gram = np.column_stack(
-        [
-            np.einsum("ij,ij->i", edge1, edge1),
-            np.einsum("ij,ij->i", edge1, edge2),
-            np.einsum("ij,ij->i", edge2, edge2),
-        ]
-    )
     return SurfaceProjector(
         triangles=triangles,
-        edge_gram=gram,
         tree=cKDTree(refined.centroids),
         piece_face=refined.parent_face,
         candidates=int(min(candidates, len(refined.areas))),
     )
+
+
+def barycentric(corners: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Barycentric coordinates of the orthogonal projections of points onto triangles' planes.
+
+    Parameters
+    ----------
+    corners : (..., 3, 3) float array
+        Triangle corners a, b, c.
+    points : (..., 3) float array
+        Points, broadcast against the triangles.
+
+    Returns
+    -------
+    beta, gamma : (...) float arrays
+        The foot of each point is a + beta (b - a) + gamma (c - a); it lies inside the
+        triangle when beta, gamma >= 0 and beta + gamma <= 1.
+    """
+    origin = corners[..., 0, :]
+    edge1 = corners[..., 1, :] - origin
+    edge2 = corners[..., 2, :] - origin
+    offset = points - origin
+    d11 = np.einsum("...d,...d->...", edge1, edge1)
+    d12 = np.einsum("...d,...d->...", edge1, edge2)
+    d22 = np.einsum("...d,...d->...", edge2, edge2)
+    r1 = np.einsum("...d,...d->...", offset, edge1)
+    r2 = np.einsum("...d,...d->...", offset, edge2)
+    determinant = d11 * d22 - d12 * d12
+    return (d22 * r1 - d12 * r2) / determinant, (d11 * r2 - d12 * r1) / determinant
 
 
 def project(projector: SurfaceProjector, points: np.ndarray, *, workers: int = -1) -> Projection:
@@ -127,13 +143,7 @@ def project(projector: SurfaceProjector, points: np.ndarray, *, workers: int = -
     origin = corner[:, :, 0]
     edge1 = corner[:, :, 1] - origin
     edge2 = corner[:, :, 2] - origin
-    offset = points[:, None, :] - origin
-    d11, d12, d22 = np.moveaxis(projector.edge_gram[candidate], -1, 0)
-    r1 = np.einsum("nkd,nkd->nk", offset, edge1)
-    r2 = np.einsum("nkd,nkd->nk", offset, edge2)
-    determinant = d11 * d22 - d12 * d12
-    beta = (d22 * r1 - d12 * r2) / determinant
-    gamma = (d11 * r2 - d12 * r1) / determinant
+    beta, gamma = barycentric(corner, points[:, None, :])
     inside = (beta >= 0) & (gamma >= 0) & (beta + gamma <= 1)
     foot = origin + beta[..., None] * edge1 + gamma[..., None] * edge2
     plane_distance = np.linalg.norm(foot - points[:, None, :], axis=2)
