@@ -6,7 +6,7 @@ import dataclasses
 import os
 from collections.abc import Callable, Sequence
 
-from .classes import class_spec
+from .classes import ClassSpec, class_spec
 from .density import DensityLike
 from .io import load_surface
 from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
@@ -17,7 +17,7 @@ __all__ = ["sample"]
 
 def sample(
     surface: Surface | str | os.PathLike,
-    n: int | Sequence[int],
+    n: int | Sequence[int] | ClassSpec,
     *,
     combos: str | Sequence[Sequence[int]] = "union",
     weights: Sequence[float] | None = None,
@@ -34,9 +34,12 @@ def sample(
     ----------
     surface : Surface, str or path-like
         A surface, or the path of a mesh file (OBJ, PLY, STL, OFF, GLB).
-    n : int or sequence of int
+    n : int, sequence of int or ClassSpec
         Number of samples, or samples per class: each class and the union of the
-        combined classes are blue noise at once (Qin et al. 2017, Section 3.2).
+        combined classes are blue noise at once (Qin et al. 2017, Section 3.2). A
+        :class:`~surfwbn.classes.ClassSpec` (from :func:`~surfwbn.classes.class_spec`)
+        carries its own combos and weights, and ``combos``, ``weights`` and
+        ``random_weights`` are then ignored.
     combos : str or sequence
         Combined classes: ``"union"`` (default), ``"all"`` subsets, ``"none"``, or a list
         such as ``"0+1,1+2"`` (see :func:`surfwbn.classes.parse_combos`).
@@ -73,7 +76,11 @@ def sample(
     >>> [int((two.classes == c).sum()) for c in (0, 1)]
     [40, 20]
     """
-    spec = class_spec(n, combos=combos, weights=weights, random_weights=random_weights)
+    spec = (
+        n
+        if isinstance(n, ClassSpec)
+        else class_spec(n, combos=combos, weights=weights, random_weights=random_weights)
+    )
     config = config or SamplerConfig()
     if settings:
         unknown = sorted(set(settings) - {field.name for field in dataclasses.fields(SamplerConfig)})

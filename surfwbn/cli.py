@@ -182,10 +182,7 @@ def _run_sample(args: argparse.Namespace) -> int:
     try:
         result = sample(
             surface,
-            list(spec.counts),
-            combos=spec.combos,
-            weights=spec.weights,
-            random_weights=spec.random_weights,
+            spec,
             density=density,
             config=config,
             seed=args.seed,
