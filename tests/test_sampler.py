@@ -72,15 +72,20 @@ def test_energy_decreases(square_result):
     assert np.all(np.diff(energy[len(energy) // 3 :]) <= 1e-4 * energy[0])
 
 
-def test_bunny_quality_and_samples_on_the_surface(bunny):
-    result = surfwbn.sample(bunny, 5000, seed=0)
-    assert result.points.shape == (5000, 3)
-    stats = spacing_stats(result.points, bunny.area)
-    assert distance_to_mesh(bunny, result.points).max() <= 1e-6 * stats.d_hex
+def _assert_surface_quality(surface, result):
+    # the core bar: on the surface, evenly spaced, each sample capturing an equal area
+    stats = spacing_stats(result.points, surface.area)
+    assert distance_to_mesh(surface, result.points).max() <= 1e-6 * stats.d_hex
     assert stats.delta_avg >= 0.87
     assert stats.delta_min >= 0.55
     assert stats.p01 >= 0.70
-    assert dense_capacity(result.points, bunny).cv <= 0.05
+    assert dense_capacity(result.points, surface).cv <= 0.05
+
+
+def test_bunny_quality_and_samples_on_the_surface(bunny):
+    result = surfwbn.sample(bunny, 5000, seed=0)
+    assert result.points.shape == (5000, 3)
+    _assert_surface_quality(bunny, result)
     # normals are unit normals of the faces the samples lie on
     np.testing.assert_allclose(np.linalg.norm(result.normals, axis=1), 1.0)
     face_normals = bunny.face_normals[np.searchsorted(bunny.source_face, result.face_index)]
@@ -107,13 +112,7 @@ def test_quality_on_other_meshes(name):
     from surfwbn.io import load_surface
 
     surface = load_surface(shared_mesh(name))
-    result = surfwbn.sample(surface, 5000, seed=0)
-    stats = spacing_stats(result.points, surface.area)
-    assert distance_to_mesh(surface, result.points).max() <= 1e-6 * stats.d_hex
-    assert stats.delta_avg >= 0.87
-    assert stats.delta_min >= 0.55
-    assert stats.p01 >= 0.70
-    assert dense_capacity(result.points, surface).cv <= 0.05
+    _assert_surface_quality(surface, surfwbn.sample(surface, 5000, seed=0))
 
 
 def test_scale_and_rotation_do_not_change_the_statistics(bunny):
