@@ -68,7 +68,21 @@ def _run(case: dict) -> dict:
 
         dense = square_grid_quadrature(250**2)
         row["conflicts_ratio"] = conflicts_ratio(result.points, result.classes, dense.points, dense.masses)
+        row["plan_conflicts_ratio"] = _plan_conflicts(surface, case)
     return row
+
+
+def _plan_conflicts(surface, case: dict) -> float:
+    # the same run driven step by step, to keep its final state for the plans' centroids
+    from surfwbn.analysis import plan_conflicts_ratio
+    from surfwbn.sampler import SamplerConfig, initial_state, prepare, step
+
+    config = SamplerConfig(eps=case["eps"])
+    problem = prepare(surface, case["counts"], config)
+    state = initial_state(problem, 0)
+    while state.iteration < config.iteration_cap(len(case["counts"])) and not state.converged:
+        state = step(problem, state)
+    return plan_conflicts_ratio(problem, state)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -95,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
             "eps": eps,
             "conflicts": True,
         }
-        for eps in (0.1, 0.25, 0.6)
+        for eps in (0.05, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0)
     ]
     bunny = args.meshes / "stanford-bunny.obj"
     figure_11 = []
@@ -128,10 +142,13 @@ def main(argv: list[str] | None = None) -> int:
                 f"{k:>8}{row['seconds']:>9.2f}{paper_s:>9.2f}{row['peak_memory_mb']:>7.0f}{paper_mb:>10.0f}"
                 f"{row['iterations']:>6}{class_avg:>13.3f}{row['union']['delta_avg']:>13.3f}"
             )
-    print("\nConflicts ratio, two classes of 500 on the square")
+    print("\nConflicts ratio, two classes of 500 on the square (plan barycentres / Voronoi centroids)")
     for row in rows:
         if row["group"] == "conflicts":
-            print(f"  eps {row['eps']:<5} R = {row['conflicts_ratio']:.3f}")
+            print(
+                f"  eps {row['eps']:<5} R = {row['plan_conflicts_ratio']:.3f} / {row['conflicts_ratio']:.3f}"
+                f"  union delta_avg {row['union']['delta_avg']:.3f}"
+            )
     if figure_11:
         print("\nBunny (Fig. 11): delta_min / delta_avg")
         for row in rows:

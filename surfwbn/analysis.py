@@ -10,11 +10,15 @@ paper's Table I).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial import Delaunay, cKDTree
 
 from .quadrature import voronoi_centroids
+
+if TYPE_CHECKING:
+    from .sampler import SamplerState, SamplingProblem
 
 __all__ = [
     "SpacingStats",
@@ -27,6 +31,8 @@ __all__ = [
     "interior_mask_square",
     "low_frequency_power",
     "conflicts_ratio",
+    "centroid_conflicts_ratio",
+    "plan_conflicts_ratio",
     "relative_radius",
     "coverage_radius",
     "orientational_order",
@@ -282,8 +288,74 @@ def conflicts_ratio(
     for c in np.unique(classes):
         members = classes == c
         own[members] = voronoi_centroids(points[members], quad_points, quad_masses)
+    return centroid_conflicts_ratio(points, own, union)
+
+
+def centroid_conflicts_ratio(
+    points: np.ndarray, own_centroids: np.ndarray, union_centroids: np.ndarray
+) -> float:
+    """The conflicts ratio R of Fig. 9 for given desired centroids.
+
+    Parameters
+    ----------
+    points : (N, d) float array
+        Samples of all classes.
+    own_centroids, union_centroids : (N, d) float arrays
+        Where each sample's own class and the union would move it: Voronoi centroids
+        (:func:`conflicts_ratio`) or the barycentres of entropic transport plans
+        (:func:`plan_conflicts_ratio`).
+
+    Returns
+    -------
+    float
+        sum ||own - union|| / sum D, D the nearest-neighbour distance among all samples.
+    """
+    points = np.asarray(points, dtype=np.float64)
     distance, _ = cKDTree(points).query(points, k=2)
-    return float(np.linalg.norm(own - union, axis=1).sum() / distance[:, 1].sum())
+    gap = np.linalg.norm(np.asarray(own_centroids) - np.asarray(union_centroids), axis=1)
+    return float(gap.sum() / distance[:, 1].sum())
+
+
+def plan_conflicts_ratio(problem: SamplingProblem, state: SamplerState) -> float:
+    """The conflicts ratio R of Fig. 9 with the sampler's own desired centroids.
+
+    In Wasserstein blue noise the place a measure asks of a sample is the barycentre of
+    the mass its entropic plan sends there, not a Voronoi centroid; R compares the
+    barycentre asked by the sample's class with the one asked by the union of all
+    classes. A larger eps spreads the plans, so the two agree better and R falls (the
+    paper's finding).
+
+    Parameters
+    ----------
+    problem : SamplingProblem
+        With several classes and the union among its measures.
+    state : SamplerState
+        Usually the final state of a run.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If the problem has one class, or no measure holds every class.
+    """
+    from .sampler import desired_centroids
+
+    n_classes = problem.spec.n_classes
+    measures = problem.measures
+    union_index = [i for i, m in enumerate(measures) if len(m.members) == n_classes]
+    if n_classes < 2 or not union_index:
+        raise ValueError("the conflicts ratio needs several classes and their union among the measures")
+    centroids = desired_centroids(problem, state)
+    own = np.empty_like(state.points)
+    for i, measure in enumerate(measures):
+        if len(measure.members) == 1:
+            own[measure.samples] = centroids[i]
+    union = np.empty_like(state.points)
+    union[measures[union_index[0]].samples] = centroids[union_index[0]]
+    return centroid_conflicts_ratio(state.points, own, union)
 
 
 def relative_radius(points: np.ndarray, area: float) -> float:

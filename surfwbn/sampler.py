@@ -58,6 +58,7 @@ __all__ = [
     "sample_surface",
     "memory_estimate",
     "result_from_state",
+    "desired_centroids",
 ]
 
 log = logging.getLogger(__name__)
@@ -708,6 +709,67 @@ def _search_neighbours(problem: SamplingProblem, measure: Measure, points: np.nd
     return neighbour_table(points, quad_points, measure.radius, width, slack=slack)
 
 
+@dataclass(frozen=True)
+class _MeasureUpdate:
+    # what one measure's plan asks of its samples
+    barycentre: np.ndarray  # (n_i, 3) desired positions
+    potential: np.ndarray
+    table: NeighbourTable
+    cost: float
+    marginal_error: float
+    sweeps: int
+
+
+def _measure_update(
+    problem: SamplingProblem, state: SamplerState, i: int, tol: float, max_iter: int | None = None
+) -> _MeasureUpdate:
+    # the plan of measure i for the current samples, and the barycentre of the mass each
+    # sample receives
+    config = problem.config
+    quadrature = problem.quadrature
+    measure = problem.measures[i]
+    geodesic = problem.geodesic
+    correct_creases = config.crease_correction and problem.surface.planar_extent is None and geodesic is None
+    points = state.points[measure.samples]
+    quad_points = quadrature.points[measure.quad_index]
+    table = state.neighbours[i]
+    if table is None or not table.is_current(points):
+        table = _search_neighbours(problem, measure, points)
+    cost = euclidean_cost(table, points, quad_points, measure.radius)
+    sample_normals = state.normals[measure.samples]
+    along = None
+    if geodesic is not None:
+        along = geodesic_cost(geodesic, cost, points, sample_normals, measure.quad_index)
+        cost = along.cost
+    elif correct_creases:
+        cost = crease_corrected_cost(cost, sample_normals, quadrature.normals[measure.quad_index])
+    plan = sinkhorn(
+        cost,
+        measure.sample_masses,
+        measure.quad_masses,
+        measure.eps,
+        sample_potential=state.potentials[i],
+        tol=tol,
+        max_iter=config.sinkhorn_max_iter if max_iter is None else max_iter,
+    )
+    received = plan.sample_marginal()
+    barycentre = points.copy()
+    moved = received > 0
+    if along is not None and along.stretched.any():
+        pull = tangent_pull(plan.values, along, points, sample_normals, quad_points)
+        barycentre[moved] += pull[moved] / received[moved, None]
+    else:
+        barycentre[moved] = plan.transpose_apply(quad_points)[moved] / received[moved, None]
+    return _MeasureUpdate(
+        barycentre=barycentre,
+        potential=plan.sample_potential,
+        table=table,
+        cost=plan.cost,
+        marginal_error=plan.marginal_error,
+        sweeps=plan.iterations,
+    )
+
+
 def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
     """One outer iteration: a transport plan per measure, the barycentric update, projection.
 
@@ -726,7 +788,6 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
         The next state (the input is not modified).
     """
     config = problem.config
-    quadrature = problem.quadrature
     weights = np.array([measure.weight for measure in problem.measures])
     if problem.spec.random_weights:
         weights = weights * np.random.default_rng((state.random_key, state.iteration)).random(len(weights))
@@ -735,47 +796,16 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
     potentials, tables = list(state.potentials), list(state.neighbours)
     energy, worst_error, sweeps = 0.0, 0.0, 0
     tol = _sinkhorn_tol(config, state.iteration)
-    geodesic = problem.geodesic
-    correct_creases = config.crease_correction and problem.surface.planar_extent is None and geodesic is None
     for i, measure in enumerate(problem.measures):
         if measure.weight == 0:
             continue
-        points = state.points[measure.samples]
-        quad_points = quadrature.points[measure.quad_index]
-        table = tables[i]
-        if table is None or not table.is_current(points):
-            table = _search_neighbours(problem, measure, points)
-        cost = euclidean_cost(table, points, quad_points, measure.radius)
-        sample_normals = state.normals[measure.samples]
-        along = None
-        if geodesic is not None:
-            along = geodesic_cost(geodesic, cost, points, sample_normals, measure.quad_index)
-            cost = along.cost
-        elif correct_creases:
-            cost = crease_corrected_cost(cost, sample_normals, quadrature.normals[measure.quad_index])
-        plan = sinkhorn(
-            cost,
-            measure.sample_masses,
-            measure.quad_masses,
-            measure.eps,
-            sample_potential=potentials[i],
-            tol=tol,
-            max_iter=config.sinkhorn_max_iter,
-        )
-        received = plan.sample_marginal()
-        barycentre = points.copy()
-        moved = received > 0
-        if along is not None and along.stretched.any():
-            pull = tangent_pull(plan.values, along, points, sample_normals, quad_points)
-            barycentre[moved] += pull[moved] / received[moved, None]
-        else:
-            barycentre[moved] = plan.transpose_apply(quad_points)[moved] / received[moved, None]
-        numerator[measure.samples] += weights[i] * barycentre
+        update = _measure_update(problem, state, i, tol)
+        numerator[measure.samples] += weights[i] * update.barycentre
         denominator[measure.samples] += weights[i]
-        potentials[i], tables[i] = plan.sample_potential, table
-        energy += measure.weight * plan.cost / (problem.surface.area / len(measure.samples))
-        worst_error = max(worst_error, plan.marginal_error)
-        sweeps += plan.iterations
+        potentials[i], tables[i] = update.potential, update.table
+        energy += measure.weight * update.cost / (problem.surface.area / len(measure.samples))
+        worst_error = max(worst_error, update.marginal_error)
+        sweeps += update.sweeps
     target = state.points.copy()
     pulled = denominator > 0
     target[pulled] = numerator[pulled] / denominator[pulled, None]
@@ -802,6 +832,35 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
         marginal_error=worst_error,
         sinkhorn_iterations=sweeps,
         converged=converged,
+    )
+
+
+def desired_centroids(
+    problem: SamplingProblem, state: SamplerState, *, tol: float = 1e-4, max_iter: int = 5000
+) -> tuple[np.ndarray, ...]:
+    """Where each measure's transport plan would move its samples: the plan barycentres.
+
+    These are the entropic counterparts of the Voronoi centroids of a relaxation method:
+    the "desired centroid locations" that the classes and the combined classes may
+    disagree on (Qin et al. 2017, Section 3.2). The state is not changed.
+
+    Parameters
+    ----------
+    problem : SamplingProblem
+    state : SamplerState
+    tol : float
+        L1 tolerance on each plan's sample marginal, tighter than the sampler's own.
+    max_iter : int
+        Cap on Sinkhorn sweeps per plan.
+
+    Returns
+    -------
+    tuple of float arrays
+        Per measure (``problem.measures``), shape (n_i, 3): the barycentre asked of each of
+        its samples, in the order of ``measure.samples``.
+    """
+    return tuple(
+        _measure_update(problem, state, i, tol, max_iter).barycentre for i in range(len(problem.measures))
     )
 
 

@@ -120,6 +120,51 @@ def test_conflicts_ratio_is_far_below_random(two_classes):
     assert 0 < ours < 0.3 * reference
 
 
+def _settled(counts, eps, iterations=40, seed=3):
+    from surfwbn.sampler import SamplerConfig, initial_state, prepare, step
+
+    problem = prepare(surfwbn.unit_square(), counts, SamplerConfig(eps=eps, max_iter=iterations))
+    state = initial_state(problem, seed)
+    while state.iteration < iterations and not state.converged:
+        state = step(problem, state)
+    return problem, state
+
+
+def test_desired_centroids_are_the_dense_plans_barycentres():
+    ot = pytest.importorskip("ot")
+    from surfwbn.sampler import desired_centroids
+
+    problem, state = _settled([40, 40], 0.25, iterations=6)
+    quad = problem.quadrature.points
+    d_hex = np.sqrt(2 / (np.sqrt(3) * problem.n))
+    for measure, centroids in zip(problem.measures, desired_centroids(problem, state), strict=True):
+        points = state.points[measure.samples]
+        cost = ((points[:, None, :] - quad[None, measure.quad_index, :]) ** 2).sum(-1)
+        plan = ot.sinkhorn(
+            measure.sample_masses,
+            measure.quad_masses,
+            cost,
+            measure.eps,
+            method="sinkhorn_log",
+            stopThr=1e-9,
+            numItermax=20000,
+        )
+        reference = plan @ quad[measure.quad_index] / plan.sum(axis=1, keepdims=True)
+        assert np.abs(centroids - reference).max() < 0.005 * d_hex
+
+
+def test_plan_conflicts_ratio_falls_as_eps_grows():
+    # Fig. 9: a larger eps spreads the plans, so class and union ask for closer places
+    from surfwbn.analysis import plan_conflicts_ratio
+
+    # (through the paper's working range 1/200 to 1/120, ours 0.15 to 0.4; past it the
+    # pattern starts to clump and R rises again: benchmarks/bench_classes.py)
+    ratios = [plan_conflicts_ratio(*_settled([200, 200], eps)) for eps in (0.05, 0.15, 0.35)]
+    assert ratios[0] > 1.2 * ratios[1] > 1.2**2 * ratios[2] > 0
+    with pytest.raises(ValueError, match="several classes"):
+        plan_conflicts_ratio(*_settled([100], 0.25, iterations=2))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("counts", "combos", "weights"), [([1024] * 3, "all", None), ([512] * 7, "union", None)]
