@@ -37,6 +37,8 @@ __all__ = [
     "pair_dot",
     "quad_ctransform",
     "closest_on_candidates",
+    "finite_counts",
+    "scatter_rows",
 ]
 
 
@@ -138,6 +140,26 @@ if AVAILABLE:
                     out_edge[i] = boundary
             out_distance[i] = best
 
+    @njit(parallel=True, cache=True)
+    def _finite_counts(distance, out):
+        # the k-nearest query lists neighbours nearest first, missing ones (beyond the
+        # radius) as inf at the end: the count is the place of the first inf
+        rows, k = distance.shape
+        for r in prange(rows):
+            count = k
+            for c in range(k):
+                if not np.isfinite(distance[r, c]):
+                    count = c
+                    break
+            out[r] = count
+
+    @njit(parallel=True, cache=True)
+    def _scatter_rows(rows, index, counts, indptr, indices):
+        for r in prange(len(rows)):
+            start = indptr[rows[r]]
+            for c in range(counts[r]):
+                indices[start + c] = index[r, c]
+
 
 # Below this many pairs (or points) a kernel runs on one thread: waking the others costs
 # more than they save, and far more on a machine whose cores are busy with other work.
@@ -202,3 +224,17 @@ def closest_on_candidates(points, candidates, triangles):
     with _threads_for(candidates.size * 8):
         _closest_on_candidates(points, candidates, triangles, out_points, out_face, out_distance, out_edge)
     return out_points, out_face, out_distance, out_edge
+
+
+def finite_counts(distance: np.ndarray) -> np.ndarray:
+    """Per row of a k-nearest query's (rows, k) distances, how many are finite (int64)."""
+    out = np.empty(len(distance), dtype=np.int64)
+    with _threads_for(distance.size):
+        _finite_counts(distance, out)
+    return out
+
+
+def scatter_rows(rows, index, counts, indptr, indices) -> None:
+    """Copy the first ``counts[r]`` entries of ``index[r]`` to row ``rows[r]`` of a CSR ``indices``."""
+    with _threads_for(index.size):
+        _scatter_rows(rows, index, counts, indptr, indices)

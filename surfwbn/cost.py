@@ -167,25 +167,37 @@ def neighbour_table(
         distance, index = tree.query(quad_points[todo], k=k, distance_upper_bound=search, workers=workers)
         distance = distance.reshape(len(todo), k)
         index = index.reshape(len(todo), k)
-        full = np.zeros(len(todo), dtype=bool) if k >= n else np.isfinite(distance[:, -1])
-        done = ~full
-        empty = done & ~np.isfinite(distance[:, 0])
+        if _kernels.AVAILABLE:
+            # finite distances come first in each row (nearest first)
+            row_counts = _kernels.finite_counts(distance)
+        else:
+            row_counts = np.isfinite(distance).sum(axis=1)
+        full = np.zeros(len(todo), dtype=bool) if k >= n else row_counts == k
+        empty = row_counts == 0
         if empty.any():
             _, nearest = tree.query(quad_points[todo[empty]], k=1, workers=workers)
             index[empty, 0] = nearest
-            distance[empty, 0] = 0.0
-        valid = np.isfinite(distance[done])
-        counts[todo[done]] = valid.sum(axis=1)
-        found.append((todo[done], valid, index[done]))
+            row_counts[empty] = 1
+        if not full.any():
+            counts[todo] = row_counts
+            found.append((todo, row_counts, index))
+            break
+        done = ~full
+        counts[todo[done]] = row_counts[done]
+        found.append((todo[done], row_counts[done], index[done]))
         todo = todo[full]
         k = int(min(np.ceil(1.5 * k), n))
     index_type = np.int32 if counts.sum() < np.iinfo(np.int32).max else np.int64
     indptr = np.concatenate([[0], np.cumsum(counts)]).astype(index_type)
     indices = np.empty(int(indptr[-1]), dtype=np.int32)
-    for rows, valid, index in found:
+    for rows, row_counts, index in found:
         # each row's pairs, nearest first, at its place in the CSR order
-        rank = np.cumsum(valid, axis=1)[valid] - 1
-        indices[np.repeat(indptr[rows], valid.sum(axis=1)) + rank] = index[valid]
+        if _kernels.AVAILABLE:
+            _kernels.scatter_rows(rows, index, row_counts, indptr, indices)
+        else:
+            valid = np.arange(index.shape[1]) < row_counts[:, None]
+            rank = np.cumsum(valid, axis=1)[valid] - 1
+            indices[np.repeat(indptr[rows], row_counts) + rank] = index[valid]
     return NeighbourTable(
         indptr=indptr,
         indices=indices,

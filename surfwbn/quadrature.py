@@ -145,8 +145,11 @@ def _cluster_by_grid(local: np.ndarray, normals: np.ndarray, areas: np.ndarray, 
     cluster = cluster.ravel()
     mean_normal = cluster_sums(cluster, areas, normals, int(cluster.max()) + 1)
     back = np.einsum("ij,ij->i", normals, mean_normal[cluster]) < 0
-    _, cluster = np.unique(2 * cluster + back, return_inverse=True)
-    return cluster.ravel()
+    # renumber the (cell, side) pairs densely: a running count over the occupied ones
+    split = 2 * cluster + back
+    occupied = np.zeros(2 * len(mean_normal), dtype=bool)
+    occupied[split] = True
+    return (np.cumsum(occupied) - 1)[split]
 
 
 def cluster_sums(labels: np.ndarray, weights: np.ndarray, values: np.ndarray, count: int) -> np.ndarray:
@@ -239,7 +242,7 @@ def _cluster_pieces(
 
 
 def surface_quadrature(
-    surface: Surface | PointSurface, m: int, *, refined: RefinedSurface | None = None, lloyd_steps: int = 2
+    surface: Surface | PointSurface, m: int, *, refined: RefinedSurface | None = None, lloyd_steps: int = 1
 ) -> Quadrature:
     """Even, area-weighted quadrature of a surface with about ``m`` points.
 
@@ -294,7 +297,7 @@ def surface_quadrature(
     )
 
 
-def point_quadrature(surface: PointSurface, m: int, *, lloyd_steps: int = 2) -> Quadrature:
+def point_quadrature(surface: PointSurface, m: int, *, lloyd_steps: int = 1) -> Quadrature:
     """Even, area-weighted quadrature of a point cloud's surface with about ``m`` points.
 
     A raw scan is a random point set, dense in places and sparse in others; used as it is,
