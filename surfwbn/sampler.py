@@ -614,12 +614,39 @@ def quadrature_masses_of(problem: SamplingProblem, class_index: int) -> np.ndarr
     return masses
 
 
-def _interleaved_labels(counts: Sequence[int]) -> np.ndarray:
-    # class labels spread evenly along a sequence of sum(counts) places: the j-th sample of
-    # class c stands at (j + 1/2) / n_c, and the places are taken in that order
-    counts = np.asarray(counts)
-    order = np.argsort(np.concatenate([(np.arange(c) + 0.5) / c for c in counts]), kind="stable")
-    return np.repeat(np.arange(len(counts)), counts)[order]
+# In the layered start, the share of a class's own Lloyd centroid in each step (the rest is
+# the centroid among all the samples placed so far)
+_OWN_SHARE = 0.15
+
+
+def _layered_start(
+    quad_features: np.ndarray,
+    masses: np.ndarray,
+    counts: Sequence[int],
+    rng: np.random.Generator,
+    parts: np.ndarray | None,
+    lloyd_steps: int,
+) -> np.ndarray:
+    # classes laid one after the other, the sparsest first: the first stratified and spread
+    # by Lloyd steps on its own; every later one stratified, then Lloyd steps that mostly
+    # fill the gaps of the classes already placed (which stay put) and a little spread it
+    # on its own. Each class and the union start near blue noise, so that the class plans
+    # do not first pull the union apart. Returns the samples numbered class by class.
+    quad_points = quad_features[:, :3]
+    placed = np.empty((0, quad_features.shape[1]))
+    layers: dict[int, np.ndarray] = {}
+    for c in np.argsort(counts, kind="stable"):
+        layer = quad_features[_stratified_start(quad_points, masses, int(counts[c]), rng, parts)]
+        for _ in range(lloyd_steps if not layers else 2 * lloyd_steps):
+            own = voronoi_centroids(layer, quad_features, masses)
+            if not layers:
+                layer = own
+                continue
+            among_all = voronoi_centroids(np.vstack([placed, layer]), quad_features, masses)[len(placed) :]
+            layer = _OWN_SHARE * own + (1 - _OWN_SHARE) * among_all
+        layers[int(c)] = layer
+        placed = np.vstack([placed, layer])
+    return np.vstack([layers[c] for c in range(len(counts))])[:, :3]
 
 
 def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerState:
@@ -630,8 +657,12 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
     quantile inside each of N equal-mass stretches gives exactly N distinct, well spread
     points. The curve's jumps leave some close pairs; Lloyd steps (hard nearest-sample
     assignment) push those apart, which the entropic update is slow to do when a pair is
-    closer than sqrt(eps). Spreading the class labels evenly along the curve makes each
-    class spread too, so the union and the classes start close to blue noise. Classes
+    closer than sqrt(eps). Several classes of one target are laid in layers, the sparsest
+    first: each later class is stratified, then Lloyd steps mostly fill the gaps of the
+    classes already placed, so that each class and the union start close to blue noise.
+    (Interleaving the labels of one stratified layout along the curve instead leaves the
+    classes poor, delta_avg 0.63 for two classes on the square; the class plans then pull
+    the union apart, down to 0.52, before both recover over some 80 iterations.) Classes
     whose targets differ (densities of their own, point measures) start each on its own
     target instead, as a class started where its density is zero would never be pulled
     to it.
@@ -665,11 +696,13 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
             features = voronoi_centroids(features, quad_features, masses)
         return features[:, :3]
 
-    if all(np.allclose(masses, class_masses[0], rtol=1e-9, atol=0) for masses in class_masses[1:]):
-        # one target for all: the union starts stratified, the classes interleaved along the curve
-        layout = stratified(class_masses[0], problem.n)
-        # samples are numbered class by class: take each class's places in curve order
-        points = layout[np.argsort(_interleaved_labels(problem.spec.counts), kind="stable")]
+    counts = problem.spec.counts
+    if len(counts) == 1:
+        points = stratified(class_masses[0], problem.n)
+    elif all(np.allclose(masses, class_masses[0], rtol=1e-9, atol=0) for masses in class_masses[1:]):
+        # one target for all: each class is laid into the gaps of the ones before it
+        steps = problem.config.lloyd_steps
+        points = _layered_start(quad_features, class_masses[0], counts, rng, parts, steps)
     else:
         # classes of different targets (densities, point sets) each start on their own
         points = np.concatenate(
