@@ -232,6 +232,10 @@ class Measure:
         Absolute entropic regularisation (squared length) for this measure.
     radius : float
         Its cost neighbourhood radius (length).
+    level : int
+        Which quadrature it lives on: 0 the shared one, k > 0 the k-th coarser one of a
+        sampling problem (a measure of few samples needs fewer quadrature points);
+        ``quad_index`` indexes that quadrature.
     """
 
     members: tuple[int, ...]
@@ -242,6 +246,7 @@ class Measure:
     weight: float
     eps: float
     radius: float
+    level: int = 0
 
 
 def effective_area(masses: np.ndarray, area_fractions: np.ndarray, area: float) -> float:

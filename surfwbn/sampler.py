@@ -195,6 +195,13 @@ class SamplingProblem:
     geodesic : GeodesicTable or None
         The quadrature pairs whose distance along the surface exceeds the chord (geodesic
         metric only).
+    coarse_quadratures : tuple of Quadrature
+        Coarser quadratures of the same surface for measures of fewer samples (a class
+        of n_i samples needs only n_i / quad_ratio points); a measure's ``level`` k > 0
+        refers to the (k-1)-th.
+    class_masses : tuple of (m,) float arrays
+        Each class's target measure on the shared quadrature (empty: read from the
+        class measures, all on the shared quadrature).
     """
 
     surface: Surface | PointSurface
@@ -205,11 +212,17 @@ class SamplingProblem:
     classes: np.ndarray
     config: SamplerConfig
     geodesic: GeodesicTable | None = None
+    coarse_quadratures: tuple[Quadrature, ...] = ()
+    class_masses: tuple[np.ndarray, ...] = ()
 
     @property
     def n(self) -> int:
         """Number of samples of all classes."""
         return len(self.classes)
+
+    def quadrature_of(self, measure: Measure) -> Quadrature:
+        """The quadrature a measure lives on (its ``quad_index`` indexes it)."""
+        return self.quadrature if measure.level == 0 else self.coarse_quadratures[measure.level - 1]
 
 
 @dataclass(frozen=True)
@@ -534,6 +547,9 @@ def prepare(
     if config.metric == "geodesic" and not surface.planar_square:
         search = max(measure.radius for measure in measures) * (1 + config.neighbour_slack)
         geodesic = geodesic_table(surface, quadrature, search)
+    coarse: tuple[Quadrature, ...] = ()
+    if targets is None and geodesic is None and spec.n_classes > 1:
+        measures, coarse = _coarse_measures(surface, projector, spec, config, densities, measures, quadrature)
     return SamplingProblem(
         surface=surface,
         quadrature=quadrature,
@@ -543,7 +559,49 @@ def prepare(
         classes=classes,
         config=config,
         geodesic=geodesic,
+        coarse_quadratures=coarse,
+        class_masses=tuple(class_masses),
     )
+
+
+# A measure moves to a quadrature of its own when that has at most this share of the
+# shared quadrature's points
+_COARSE_SHARE = 0.75
+
+
+def _coarse_measures(
+    surface: Surface | PointSurface,
+    projector: SurfaceProjector | MLSProjector,
+    spec: ClassSpec,
+    config: SamplerConfig,
+    densities: list,
+    measures: tuple[Measure, ...],
+    quadrature: Quadrature,
+) -> tuple[tuple[Measure, ...], tuple[Quadrature, ...]]:
+    # each measure of fewer samples than the union gets a quadrature of its own, at the
+    # same sampling ratio: a class of 512 among seven needs a seventh of the points, and
+    # its plan then costs a seventh as much (measures of one size share one)
+    by_size: dict[int, list[int]] = {}
+    for i, measure in enumerate(measures):
+        size = int(np.ceil(len(measure.samples) / config.quad_ratio))
+        if size <= _COARSE_SHARE * quadrature.size:
+            by_size.setdefault(size, []).append(i)
+    measures, coarse = list(measures), []
+    for size, indices in sorted(by_size.items()):
+        level_quadrature = surface_quadrature(surface, size)
+        masses = [
+            density_masses(d, surface, level_quadrature, projector, name=f"density of class {c}")
+            for c, d in enumerate(densities)
+        ]
+        if any(len(np.flatnonzero(m)) < 2 * len(measures[i].samples) for m in masses for i in indices):
+            continue  # a density on too small a part for the coarse points: stay shared
+        level_measures, _ = build_measures(
+            spec, masses, surface.area, config.eps, config.cutoff, area_fractions=level_quadrature.masses
+        )
+        coarse.append(level_quadrature)
+        for i in indices:
+            measures[i] = dataclasses.replace(level_measures[i], level=len(coarse))
+    return tuple(measures), tuple(coarse)
 
 
 def _point_quadrature(
@@ -607,7 +665,9 @@ def _stratified_start(
 
 
 def quadrature_masses_of(problem: SamplingProblem, class_index: int) -> np.ndarray:
-    """The target measure of one class on the whole quadrature, shape (m,)."""
+    """The target measure of one class on the whole shared quadrature, shape (m,)."""
+    if problem.class_masses:
+        return problem.class_masses[class_index]
     measure = problem.measures[class_index]
     masses = np.zeros(problem.quadrature.size)
     masses[measure.quad_index] = measure.quad_masses
@@ -738,7 +798,7 @@ def _sinkhorn_tol(config: SamplerConfig, iteration: int) -> float:
 def _search_neighbours(problem: SamplingProblem, measure: Measure, points: np.ndarray) -> NeighbourTable:
     slack = problem.config.neighbour_slack * measure.radius
     width = neighbour_count(measure.radius + slack, len(measure.samples) / problem.surface.area)
-    quad_points = problem.quadrature.points[measure.quad_index]
+    quad_points = problem.quadrature_of(measure).points[measure.quad_index]
     return neighbour_table(points, quad_points, measure.radius, width, slack=slack)
 
 
@@ -759,8 +819,8 @@ def _measure_update(
     # the plan of measure i for the current samples, and the barycentre of the mass each
     # sample receives
     config = problem.config
-    quadrature = problem.quadrature
     measure = problem.measures[i]
+    quadrature = problem.quadrature_of(measure)
     geodesic = problem.geodesic
     correct_creases = config.crease_correction and problem.surface.planar_extent is None and geodesic is None
     points = state.points[measure.samples]

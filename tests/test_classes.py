@@ -135,9 +135,9 @@ def test_desired_centroids_are_the_dense_plans_barycentres():
     from surfwbn.sampler import desired_centroids
 
     problem, state = _settled([40, 40], 0.25, iterations=6)
-    quad = problem.quadrature.points
     d_hex = np.sqrt(2 / (np.sqrt(3) * problem.n))
     for measure, centroids in zip(problem.measures, desired_centroids(problem, state), strict=True):
+        quad = problem.quadrature_of(measure).points
         points = state.points[measure.samples]
         cost = ((points[:, None, :] - quad[None, measure.quad_index, :]) ** 2).sum(-1)
         plan = ot.sinkhorn(
@@ -177,3 +177,24 @@ def test_three_and_seven_classes(counts, combos, weights):
         assert _stats(points).delta_avg > 0.7
         assert low_frequency_power(points) < 0.3
     assert _stats(result.points).delta_avg > 0.8
+
+
+def test_class_measures_get_quadratures_of_their_own_size():
+    from surfwbn.sampler import SamplerConfig, prepare
+
+    problem = prepare(surfwbn.unit_square(), [300, 100], SamplerConfig(quad_ratio=1 / 8))
+    shared = problem.quadrature.size
+    assert shared >= 0.95 * 8 * 400
+    for measure in problem.measures:
+        quadrature = problem.quadrature_of(measure)
+        wanted = 8 * len(measure.samples)
+        if len(measure.members) == 2:
+            assert measure.level == 0 and quadrature is problem.quadrature
+        else:
+            assert measure.level > 0 and 0.95 * wanted <= quadrature.size <= 1.1 * wanted
+        np.testing.assert_allclose(measure.quad_masses.sum(), 1.0)
+        assert measure.quad_index.max() < quadrature.size
+    # the start reads each class's target on the shared quadrature
+    from surfwbn.sampler import quadrature_masses_of
+
+    assert quadrature_masses_of(problem, 1).shape == (shared,)
