@@ -118,6 +118,12 @@ def abstract_rows(seed: int = 0) -> list[dict]:
     ]
 
 
+def _delta_avg(points: np.ndarray, area: float) -> float:
+    from surfwbn.analysis import spacing_stats
+
+    return spacing_stats(points, area).delta_avg
+
+
 def place_rows(seed: int = 0) -> list[dict]:
     from surfwbn.io import bundled_mesh_path, load_surface
     from surfwbn.placement import overlap_ratios, place_objects
@@ -138,6 +144,7 @@ def place_rows(seed: int = 0) -> list[dict]:
         gap = np.linalg.norm(placed.points[pairs[:, 0]] - placed.points[pairs[:, 1]], axis=1)
         touching = gap < radii[pairs[:, 0]] + radii[pairs[:, 1]]
         other = placed.classes[pairs[:, 0]] != placed.classes[pairs[:, 1]]
+        sampled = overlap_ratios(placed.result.points, placed.classes, placed.class_radii)
         rows.append(
             {
                 "case": f"place {name}",
@@ -148,6 +155,18 @@ def place_rows(seed: int = 0) -> list[dict]:
                 "min_ratio_within_classes": float(np.diag(ratios).min()),
                 "objects_overlapping_another_class": int(len(np.unique(pairs[touching & other]))),
                 "objects": int(sum(counts)),
+                "sampled_min_ratio_between_classes": float(sampled[cross].min()),
+                "sampled_min_ratio_within_classes": float(np.diag(sampled).min()),
+                "overlapping_before_separation": placed.separation.overlapping_before,
+                "moved_by_separation": placed.separation.moved,
+                "separation_steps": placed.separation.steps,
+                "class_delta_avg_before_after": [
+                    [
+                        round(_delta_avg(p[placed.classes == c], surface.area), 4)
+                        for p in (placed.result.points, placed.points)
+                    ]
+                    for c in range(len(counts))
+                ],
             }
         )
     return rows

@@ -10,6 +10,11 @@ radius r_c, the largest radius of a packing of the union's share of that class,
 1/k of the union. The paper approximates an object's radius by lambda r_c and reports
 that objects do not overlap for a relative radius lambda up to 0.5 (Section 4); objects
 are scaled to lambda r_c with lambda = 0.5 by default.
+
+The sampler alone meets that bound on the plane; on a curved mesh a few objects of
+different classes can come closer (measured: 30 of 2200 on spot at 200/1000/1000). A short
+separation then pushes every pair of objects that overlap apart along the surface
+(:func:`separate_objects`), moving only those objects, until none overlaps.
 """
 
 from __future__ import annotations
@@ -21,10 +26,20 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .classes import class_spec
+from .projection import build_projector, project
+from .quadrature import quadrature_spacing
 from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
-from .surface import Surface
+from .surface import Surface, refine
 
-__all__ = ["Placement", "place_objects", "tangent_frames", "overlap_ratios", "instance_geometry"]
+__all__ = [
+    "Placement",
+    "place_objects",
+    "tangent_frames",
+    "overlap_ratios",
+    "separate_objects",
+    "Separation",
+    "instance_geometry",
+]
 
 #: The relative radius below which the paper reports no overlaps (Section 4).
 PAPER_RELATIVE_RADIUS = 0.5
@@ -47,7 +62,12 @@ class Placement:
         r_c of each class (length units): its packing radius in the union.
     relative_radius : float
         lambda: objects have radius lambda r_c.
+    face_index : (N,) int array
+        Face of the input mesh under each object.
     result : SampleResult
+        The sampler's run (its points before the separation).
+    separation : Separation or None
+        What the separation did; None when it was not asked for.
     """
 
     points: np.ndarray
@@ -57,12 +77,144 @@ class Placement:
     classes: np.ndarray
     class_radii: np.ndarray
     relative_radius: float
+    face_index: np.ndarray
     result: SampleResult
+    separation: Separation | None = None
 
     @property
     def radii(self) -> np.ndarray:
         """Radius of each object, lambda r_c, shape (N,)."""
         return self.relative_radius * self.class_radii[self.classes]
+
+
+@dataclass(frozen=True)
+class Separation:
+    """Objects pushed apart until none overlaps another.
+
+    Attributes
+    ----------
+    points : (N, 3) float array
+        Positions, on the surface.
+    normals : (N, 3) float array
+    face_index : (N,) int array
+        Face under each position.
+    moved : int
+        Objects that moved.
+    overlapping_before, overlapping_after : int
+        Objects that overlap another before and after (0 after unless the step cap
+        was reached).
+    steps : int
+        Push steps taken.
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    face_index: np.ndarray
+    moved: int
+    overlapping_before: int
+    overlapping_after: int
+    steps: int
+
+
+def _overlapping_pairs(points: np.ndarray, radii: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    # pairs closer than the sum of their radii, and how far each must part to clear it
+    # by the margin (so that the projection's small pull back stays clear)
+    pairs = cKDTree(points).query_pairs(2 * radii.max(), output_type="ndarray")
+    if len(pairs) == 0:
+        return pairs.reshape(0, 2), np.empty(0)
+    gap = np.linalg.norm(points[pairs[:, 0]] - points[pairs[:, 1]], axis=1)
+    need = radii[pairs[:, 0]] + radii[pairs[:, 1]]
+    bad = gap < need
+    return pairs[bad], (need * (1 + margin) - gap)[bad]
+
+
+def separate_objects(
+    surface: Surface,
+    points: np.ndarray,
+    normals: np.ndarray,
+    radii: np.ndarray,
+    *,
+    face_index: np.ndarray | None = None,
+    max_steps: int = 100,
+    margin: float = 0.01,
+) -> Separation:
+    """Push overlapping objects apart along the surface until no two overlap.
+
+    Each step finds every pair whose centres are closer than the sum of their radii,
+    moves both halfway out of the overlap (to the sum times ``1 + margin``) along their
+    chord, taken in each one's tangent plane, and returns them to the surface by
+    closest-point projection. Objects that do not overlap stay where they are.
+
+    Parameters
+    ----------
+    surface : Surface
+    points : (N, 3) float array
+        Object positions on the surface.
+    normals : (N, 3) float array
+        Unit normals there.
+    radii : (N,) float array
+        Object radii (length units).
+    face_index : (N,) int array, optional
+        Faces (of ``surface.faces``) under the positions, kept for objects that do not
+        move; found by projection when omitted.
+    max_steps : int
+        Cap on push steps.
+    margin : float
+        Relative clearance a push leaves beyond the sum of the radii.
+
+    Returns
+    -------
+    Separation
+
+    Examples
+    --------
+    >>> from surfwbn.surface import unit_square
+    >>> p = np.array([[0.5, 0.5, 0], [0.55, 0.5, 0]]); n = np.tile([0.0, 0, 1], (2, 1))
+    >>> s = separate_objects(unit_square(), p, n, np.array([0.05, 0.05]))
+    >>> s.overlapping_before, s.overlapping_after, bool(np.linalg.norm(s.points[0] - s.points[1]) >= 0.1)
+    (2, 0, True)
+    """
+    points = np.array(points, dtype=np.float64)
+    normals = np.array(normals, dtype=np.float64)
+    radii = np.asarray(radii, dtype=np.float64)
+    spacing = 2 * radii.min()
+    projector = build_projector(surface, refine(surface, min(spacing, quadrature_spacing(surface.area, 64))))
+    pairs, deficit = _overlapping_pairs(points, radii, margin)
+    before = len(np.unique(pairs))
+    moved = np.zeros(len(points), dtype=bool)
+    face_index = project(projector, points).face_index if face_index is None else np.array(face_index)
+    steps = 0
+    while len(pairs) and steps < max_steps:
+        chord = points[pairs[:, 0]] - points[pairs[:, 1]]
+        length = np.linalg.norm(chord, axis=1, keepdims=True)
+        # coincident centres: part them along a fixed tangent direction
+        direction = np.where(length > 0, chord / np.maximum(length, np.finfo(float).tiny), 0.0)
+        push = np.zeros_like(points)
+        np.add.at(push, pairs[:, 0], 0.5 * deficit[:, None] * direction)
+        np.add.at(push, pairs[:, 1], -0.5 * deficit[:, None] * direction)
+        # in the tangent plane, so that the push runs along the surface
+        push -= np.einsum("ij,ij->i", push, normals)[:, None] * normals
+        stuck = np.linalg.norm(push, axis=1) == 0
+        involved = np.zeros(len(points), dtype=bool)
+        involved[pairs.ravel()] = True
+        if np.any(stuck & involved):
+            tangent, _ = tangent_frames(normals[stuck & involved], seed=steps)
+            push[stuck & involved] = 0.5 * spacing * tangent
+        shift = np.flatnonzero(involved)
+        landed = project(projector, points[shift] + push[shift])
+        points[shift], normals[shift], face_index[shift] = landed.points, landed.normals, landed.face_index
+        moved[shift] = True
+        steps += 1
+        pairs, deficit = _overlapping_pairs(points, radii, margin)
+    return Separation(
+        points=points,
+        normals=normals,
+        face_index=face_index,
+        moved=int(moved.sum()),
+        overlapping_before=before,
+        overlapping_after=len(np.unique(pairs)),
+        steps=steps,
+    )
 
 
 def tangent_frames(normals: np.ndarray, seed: SeedLike = None) -> tuple[np.ndarray, np.ndarray]:
@@ -102,6 +254,7 @@ def place_objects(
     counts: Sequence[int],
     *,
     relative_radius: float = PAPER_RELATIVE_RADIUS,
+    separate: bool = True,
     config: SamplerConfig | None = None,
     seed: SeedLike = None,
     callback: Callable[[SamplerState], None] | None = None,
@@ -115,6 +268,8 @@ def place_objects(
         Objects per class, e.g. (200, 1000, 1000) as in Fig. 15.
     relative_radius : float
         lambda in (0, 1]: objects have radius lambda r_c.
+    separate : bool
+        Push apart the objects that overlap after sampling (:func:`separate_objects`).
     config : SamplerConfig, optional
     seed : None, int or numpy.random.Generator
         Seeds the sampler and the frames' rotations.
@@ -137,16 +292,26 @@ def place_objects(
     rng = np.random.default_rng(seed)
     spec = class_spec(list(counts))
     result = sample_surface(surface, spec, config, seed=rng, callback=callback)
-    tangents, bitangents = tangent_frames(result.normals, rng)
+    class_radii = result.class_radii / np.sqrt(spec.n_classes)
+    points, normals, face_index, separation = result.points, result.normals, result.face_index, None
+    if separate:
+        radii = float(relative_radius) * class_radii[result.classes]
+        sampled_faces = np.searchsorted(surface.source_face, result.face_index)
+        separation = separate_objects(surface, points, normals, radii, face_index=sampled_faces)
+        points, normals = separation.points, separation.normals
+        face_index = surface.source_face[separation.face_index]
+    tangents, bitangents = tangent_frames(normals, rng)
     return Placement(
-        points=result.points,
-        normals=result.normals,
+        points=points,
+        normals=normals,
         tangents=tangents,
         bitangents=bitangents,
         classes=result.classes,
-        class_radii=result.class_radii / np.sqrt(spec.n_classes),
+        class_radii=class_radii,
         relative_radius=float(relative_radius),
+        face_index=face_index,
         result=result,
+        separation=separation,
     )
 
 

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 import trimesh
+from scipy.spatial import cKDTree
 
 from surfwbn.cli import main
 from surfwbn.io import bundled_mesh_path, load_surface
@@ -9,6 +10,7 @@ from surfwbn.placement import (
     instance_geometry,
     overlap_ratios,
     place_objects,
+    separate_objects,
     tangent_frames,
 )
 from surfwbn.surface import unit_square
@@ -49,9 +51,32 @@ def test_placement_on_a_mesh(spot_placement):
     # fewer objects, larger objects: r_c proportional to 1 / sqrt(n_c)
     np.testing.assert_allclose(placed.class_radii[0] / placed.class_radii[1], np.sqrt(5))
     np.testing.assert_allclose(placed.radii, 0.5 * placed.class_radii[placed.classes])
-    # measured 0.37: below the paper's 0.5 between the two classes of 100 on this curved mesh
+    # objects of relative radius 0.5 overlap none of any class, after a separation that
+    # moved few of them; the normals and faces follow the moved objects
     ratios = overlap_ratios(placed.points, placed.classes, placed.class_radii)
-    assert ratios[~np.eye(3, dtype=bool)].min() > 0.3
+    assert ratios.min() >= PAPER_RELATIVE_RADIUS
+    assert placed.separation.overlapping_after == 0
+    assert placed.separation.moved <= 0.1 * len(placed.points)
+    unmoved = np.all(placed.points == placed.result.points, axis=1)
+    assert unmoved.sum() == len(placed.points) - placed.separation.moved
+    np.testing.assert_allclose(placed.normals, surface.face_normals[placed.face_index], atol=1e-12)
+
+
+def test_separation_moves_only_overlapping_objects():
+    rng = np.random.default_rng(0)
+    points = np.column_stack([0.1 + 0.8 * rng.random((150, 2)), np.zeros(150)])
+    normals = np.tile([0.0, 0.0, 1.0], (150, 1))
+    radii = np.full(150, 0.02)
+    points[1] = points[0] + [0.001, 0, 0]  # a nearly coincident pair
+    points[3] = points[2]  # and an exactly coincident one
+    separated = separate_objects(unit_square(), points, normals, radii)
+    distance, _ = cKDTree(separated.points).query(separated.points, k=2)
+    assert separated.overlapping_after == 0 and distance[:, 1].min() >= 0.04
+    before, _ = cKDTree(points).query(points, k=2)
+    untouched = before[:, 1] >= 0.04 + 0.02 * 2  # clear of every other, with room to spare
+    np.testing.assert_array_equal(separated.points[untouched], points[untouched])
+    assert np.all(separated.points[:, 2] == 0)
+    assert separated.overlapping_before >= 4 and separated.moved >= 4
 
 
 def test_placement_on_the_square_keeps_the_paper_relative_radius():
@@ -74,7 +99,7 @@ def test_figure_fifteen_counts_on_spot(spot):
     assert np.bincount(placed.classes).tolist() == [200, 1000, 1000]
     assert distance_to_mesh(spot, placed.points).max() < 1e-9 * np.sqrt(spot.area)
     ratios = overlap_ratios(placed.points, placed.classes, placed.class_radii)
-    assert ratios[0, 1] > 0.2 and ratios[0, 2] > 0.2  # the large objects keep clear of the others
+    assert ratios.min() >= PAPER_RELATIVE_RADIUS
 
 
 def test_instances_are_scaled_and_stood_on_the_normal(spot_placement):

@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         bitangents=placement.bitangents,
         class_radius=placement.class_radii[placement.classes],
         radius=placement.radii,
-        face_index=placement.result.face_index,
+        face_index=placement.face_index,
     )
     if scene is not None:
         vertices, faces, owner = instance_geometry(placement, instances)
@@ -116,9 +116,12 @@ def run(args: argparse.Namespace) -> int:
             title=f"{args.mesh.name}: {'/'.join(map(str, args.classes))} objects",
         )
     if not args.quiet:
+        separation = placement.separation
         print(
             f"{len(placement.points)} objects on {args.mesh} in {time.perf_counter() - start:.2f} s, "
-            f"{placement.result.iterations} iterations -> {output}"
+            f"{placement.result.iterations} iterations, "
+            f"{separation.overlapping_before if separation else 0} overlapping objects pushed apart "
+            f"({separation.overlapping_after if separation else 0} left) -> {output}"
             + (f", {scene}" if scene else "")
             + (f", {png}" if png else "")
         )
