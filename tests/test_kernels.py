@@ -51,6 +51,21 @@ def test_pair_costs_match_the_numpy_code(numpy_only):
     np.testing.assert_allclose(compiled[0], exact, rtol=1e-5, atol=1e-7)
 
 
+def test_neighbour_tables_match_the_numpy_code(numpy_only):
+    samples, quads, _, _ = _clouds(seed=3)
+    quads[:5] += 5.0  # far from every sample: each keeps its nearest one only
+    # k = 4 is too small for most rows: they are searched again with a wider k
+    compiled = neighbour_table(samples, quads, 0.2, 4)
+    reference = numpy_only(neighbour_table, samples, quads, 0.2, 4)
+    np.testing.assert_array_equal(compiled.indptr, reference.indptr)
+    np.testing.assert_array_equal(compiled.indices, reference.indices)
+    assert np.all(np.diff(compiled.indptr)[:5] == 1)
+    # every pair within the radius, and only those (a row with none keeps its nearest)
+    distance = np.linalg.norm(quads[5:, None, :] - samples[None, :, :], axis=2)
+    inside = np.maximum((distance <= 0.2).sum(axis=1), 1)
+    np.testing.assert_array_equal(np.diff(compiled.indptr)[5:], inside)
+
+
 def test_sinkhorn_plans_match_the_numpy_code(numpy_only):
     samples, quads, _, _ = _clouds(seed=1)
     table = neighbour_table(samples, quads, 0.2, 8)
