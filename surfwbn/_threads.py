@@ -1,8 +1,9 @@
 """How many threads the library's KD-tree queries may use.
 
 ``SURFWBN_THREADS`` in the environment sets it (a positive count); unset, every core is
-used (scipy's ``workers=-1``). A process that already runs one task per core, such as a
-batch worker, sets it to 1 so that its queries do not compete with the other workers'.
+used (scipy's ``workers=-1``) for large queries and one thread for small ones. A process
+that already runs one task per core, such as a batch worker, sets it to 1 so that its
+queries do not compete with the other workers'.
 """
 
 from __future__ import annotations
@@ -12,11 +13,25 @@ import os
 __all__ = ["query_workers"]
 
 
-def query_workers() -> int:
-    """The ``workers`` argument for :meth:`scipy.spatial.cKDTree.query`: a count, or -1 for all cores."""
+# Below this many query points a KD-tree query runs on one thread: scipy starts Python
+# threads for each query, which costs more than a small query gains (measured in the
+# sampler's loop on two cores: two classes of 512 on the square, 16k-point queries, ran
+# 10-15 % faster on one thread)
+SMALL_QUERY = 20_000
+
+
+def query_workers(size: int | None = None) -> int:
+    """The ``workers`` argument for :meth:`scipy.spatial.cKDTree.query`: a count, or -1 for all cores.
+
+    Parameters
+    ----------
+    size : int, optional
+        Number of query points; below ``SMALL_QUERY`` one thread, unless
+        ``SURFWBN_THREADS`` says otherwise.
+    """
     value = os.environ.get("SURFWBN_THREADS", "").strip()
     if not value:
-        return -1
+        return 1 if size is not None and size < SMALL_QUERY else -1
     try:
         count = int(value)
     except ValueError:

@@ -154,7 +154,7 @@ def neighbour_table(
         so that it can always send its mass somewhere.
     """
     n, m = len(samples), len(quad_points)
-    workers = query_workers() if workers is None else workers
+    workers = query_workers(len(quad_points)) if workers is None else workers
     search = radius + slack
     tree = cKDTree(samples)
     k = int(min(max(k, 1), n))

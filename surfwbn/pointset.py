@@ -519,7 +519,7 @@ def _fit_and_project(
     # one APSS step: fit an algebraic sphere to the weighted neighbourhood of each x, in
     # coordinates centred at x and scaled by the kernel radius h, and project x onto it
     k = surface.neighbours
-    distance, index = surface.tree.query(x, k=k, workers=query_workers())
+    distance, index = surface.tree.query(x, k=k, workers=query_workers(len(x)))
     distance = distance.reshape(len(x), k)
     index = index.reshape(len(x), k)
     h = distance[:, -1] * (1 + 1e-6) + np.finfo(float).tiny

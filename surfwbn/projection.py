@@ -230,7 +230,7 @@ def project(
             normals=moved.normals,
         )
     k = projector.candidates
-    workers = query_workers() if workers is None else workers
+    workers = query_workers(len(points)) if workers is None else workers
     _, nearest_piece = projector.tree.query(points, k=k, workers=workers)
     candidate = projector.piece_face[nearest_piece.reshape(len(points), k)]
     if _kernels.AVAILABLE:

@@ -190,7 +190,7 @@ def voronoi_centroids(points: np.ndarray, quad_points: np.ndarray, quad_masses: 
     (n, 3) float array
         The centroids; a point whose cell holds no mass keeps its position.
     """
-    _, owner = cKDTree(points).query(quad_points, k=1, workers=query_workers())
+    _, owner = cKDTree(points).query(quad_points, k=1, workers=query_workers(len(quad_points)))
     mass = np.bincount(owner, weights=quad_masses, minlength=len(points))
     sums = cluster_sums(owner, quad_masses, quad_points, len(points))
     centroids = np.array(points, dtype=np.float64)
