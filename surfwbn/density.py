@@ -76,10 +76,16 @@ def density_masses(
     else:
         per_vertex = np.asarray(density, dtype=np.float64).ravel()
         is_cloud = isinstance(surface, PointSurface)
+        if is_cloud and surface.source_size is not None and per_vertex.size == surface.source_size:
+            # one value per input point: keep those of the points the surface kept
+            per_vertex = per_vertex[surface.source_index]
         count = surface.size if is_cloud else len(surface.vertices)
-        what = "point" if is_cloud else "vertex"
+        if is_cloud and surface.source_size is not None:
+            count_text = f"input point ({surface.source_size})"
+        else:
+            count_text = f"{'point' if is_cloud else 'vertex'} ({count})"
         if per_vertex.shape != (count,):
-            raise ValueError(f"{name} must have one value per {what} ({count}), got {per_vertex.size}")
+            raise ValueError(f"{name} must have one value per {count_text}, got {per_vertex.size}")
         if not np.all(np.isfinite(per_vertex)) or per_vertex.min() < 0:
             raise ValueError(f"{name} must be finite and non-negative")
         if is_cloud:

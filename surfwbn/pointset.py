@@ -75,6 +75,12 @@ class PointSurface:
         The scan's :func:`noise_ratio`, which sets the default neighbourhoods.
     normals_estimated : bool
         Whether the normals were estimated (open3d) rather than read.
+    source_index : (n_p,) int array or None
+        Index of each point in the input cloud (duplicates and outliers dropped), so
+        that per-point values given for the input can follow; None when the points are
+        the input.
+    source_size : int or None
+        Number of input points.
     """
 
     points: np.ndarray
@@ -87,6 +93,8 @@ class PointSurface:
     outliers_removed: int = 0
     noise_ratio: float = 0.0
     normals_estimated: bool = False
+    source_index: np.ndarray | None = field(default=None, repr=False)
+    source_size: int | None = None
 
     planar_square = False  # the regular-grid special cases are mesh-only features
     planar_extent = None
@@ -491,6 +499,8 @@ def make_point_surface(
         outliers_removed=int(outliers.sum()),
         noise_ratio=ratio,
         normals_estimated=estimated,
+        source_index=first,
+        source_size=len(array),
     )
 
 

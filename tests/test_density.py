@@ -121,3 +121,21 @@ def test_density_from_a_ply_vertex_property(tmp_path, capsys):
     assert upper == pytest.approx(0.75, abs=0.03)
     assert main(["sample", str(path), "-n", "400", "--density", "nothing", "-o", str(out), "-q"]) == 1
     assert "no vertex property 'nothing' (it has: weight)" in capsys.readouterr().err
+
+
+def test_per_point_density_of_a_cloud_follows_the_input_order_through_duplicates():
+    # a sphere cloud whose first points are repeated: the density, given per input point,
+    # is 1 on the upper half and 0 below; dropping the copies must not shift it
+    from surfwbn.pointset import make_point_surface
+
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(6000, 3))
+    points /= np.linalg.norm(points, axis=1, keepdims=True)
+    cloud_input = np.vstack([points[:500], points])  # 500 exact duplicates in front
+    density = (cloud_input[:, 2] > 0).astype(float)
+    cloud = make_point_surface(cloud_input, cloud_input)
+    assert cloud.duplicates_removed == 500 and cloud.source_size == 6500
+    result = surfwbn.sample(cloud, 300, seed=0, density=density, max_iter=10)
+    assert result.points[:, 2].min() > -0.1  # every sample on the dense half
+    with pytest.raises(ValueError, match=r"one value per input point \(6500\)"):
+        surfwbn.sample(cloud, 300, seed=0, density=density[:-1], max_iter=1)
