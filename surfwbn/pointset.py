@@ -40,8 +40,12 @@ MIN_POINTS = 16
 _VORONOI_NEIGHBOURS = 20
 _VORONOI_REACH = 8
 # an angular gap between neighbours wider than this marks a point on a border
-_BORDER_GAP = 2 * np.pi / 3
+_BORDER_GAP = np.pi / 2
 _BORDER_REACH = 4.0
+# points in such a gap that may bound a cell
+_GAP_NEIGHBOURS = 12
+# an empty disk touching a point wider than this many spacings of the points around: a hole
+_BORDER_EMPTY = 1.5
 # noise ratios of a clean and of a noisy scan, between which the neighbourhoods grow
 _CLEAN_RATIO = 0.2
 _NOISY_RATIO = 0.6
@@ -208,6 +212,13 @@ def _widest_gap(planar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return gaps[rows, widest], angle[rows, widest] + 0.5 * gaps[rows, widest]
 
 
+def _unfold(planar: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    # neighbours in the tangent plane at their chord distance: the orthogonal projection
+    # shortens them by the curvature and by any tilt of the normal, shrinking the cells
+    length = np.maximum(np.linalg.norm(planar, axis=-1, keepdims=True), np.finfo(float).tiny)
+    return planar * (np.linalg.norm(offset, axis=-1, keepdims=True) / length)
+
+
 def voronoi_pieces(
     points: np.ndarray,
     normals: np.ndarray,
@@ -221,8 +232,9 @@ def voronoi_pieces(
 ) -> VoronoiPieces:
     r"""Each point's Voronoi cell in its tangent plane, its area, cut into small pieces.
 
-    The cell of point i among its ``neighbours`` nearest points q_j (projected into its
-    tangent plane) is star-shaped about i, with radial extent
+    The cell of point i among its ``neighbours`` nearest points q_j (in its tangent plane,
+    in the direction of their projection and at their chord distance: a projection
+    shortens them where the surface curves or the normal tilts) is star-shaped about i, with radial extent
     r(theta) = min_j (|q_j|^2 / 2) / (u_theta . q_j) over the neighbours in front
     (u_theta . q_j > 0), capped by the disk reaching the ``reach``-th neighbour; its area
 
@@ -234,9 +246,12 @@ def voronoi_pieces(
     is taken over A = ``angles`` equal wedges. The wedges, split into rings of equal area
     and merged into sectors, are the pieces: about ``pieces`` of them per point, each at
     its area centroid. The cells tile the surface, so the areas follow the geometry and
-    not the density of the points. At the border of a scan, or of a hole, the
-    neighbours leave a wide angular gap; a ghost neighbour in its middle, one local
-    spacing away, ends the cell half a spacing beyond the point.
+    not the density of the points. Where the neighbours leave a wide angular gap, the
+    points in it among four times as many neighbours, within a few spacings, bound the
+    cell too (a sparser region beside a denser one). At the border of a scan, or of a
+    hole, a wide gap remains, and the empty disk touching the point there is wider than
+    the spacing of the points around; a ghost neighbour in its middle, one local spacing
+    away, ends the cell half a spacing beyond the point.
 
     Parameters
     ----------
@@ -267,18 +282,19 @@ def voronoi_pieces(
     t1, t2 = tangent_frames(normals)
     offset = points[index] - points[:, None, :]
     planar = np.stack([np.einsum("ikd,id->ik", offset, t1), np.einsum("ikd,id->ik", offset, t2)], axis=-1)
+    planar = _unfold(planar, offset)
     half_square = 0.5 * np.einsum("ikd,ikd->ik", planar, planar)
     ordered = np.sqrt(2.0 * np.sort(half_square, axis=1))
     radius = ordered[:, min(reach, k) - 1]
     spacing = ordered[:, : min(6, k)].mean(axis=1)
     gap, middle = _widest_gap(planar)
     # a wide gap among the nearest neighbours may also mean a denser region on one side:
-    # the nearest point in the gap (among four times as many neighbours) then bounds the
-    # cell, as a Voronoi neighbour; a point with none within a few local spacings is on a
-    # border and gets a ghost neighbour in the middle of the gap, one spacing away, which
-    # ends its cell half a spacing beyond it
-    extra = np.zeros((n, 2))
-    extra_half_square = np.full(n, np.inf)
+    # the points in the gap (among four times as many neighbours) within a few local
+    # spacings then bound the cell, as Voronoi neighbours; where they still leave a wide
+    # gap, the point is on a border and gets a ghost neighbour in the middle of that gap,
+    # one spacing away, which ends its cell half a spacing beyond it
+    extra = np.zeros((n, _GAP_NEIGHBOURS + 1, 2))
+    extra_half_square = np.full((n, _GAP_NEIGHBOURS + 1), np.inf)
     candidate = np.flatnonzero(gap > _BORDER_GAP)
     if len(candidate):
         wide = int(min(4 * k, n - 1))
@@ -287,19 +303,48 @@ def voronoi_pieces(
         x = np.einsum("ikd,id->ik", far, t1[candidate])
         y = np.einsum("ikd,id->ik", far, t2[candidate])
         turn = np.angle(np.exp(1j * (np.arctan2(y, x) - middle[candidate, None])))
-        length = np.where(np.abs(turn) < 0.5 * gap[candidate, None], np.hypot(x, y), np.inf)
-        nearest = np.argmin(length, axis=1)
-        rows = np.arange(len(candidate))
-        found = length[rows, nearest] < _BORDER_REACH * spacing[candidate]
-        ghost = spacing[candidate, None] * np.column_stack(
-            [np.cos(middle[candidate]), np.sin(middle[candidate])]
+        unfolded = _unfold(np.stack([x, y], axis=-1), far)
+        x, y = unfolded[..., 0], unfolded[..., 1]
+        length = np.hypot(x, y)
+        # within a few spacings of either point: a sparser region beside a dense one
+        # is reached at its own spacing, a hole's far side only at the point's
+        near = np.maximum(spacing[candidate, None], spacing[far_index[:, 1:]])
+        inside = (np.abs(turn) < 0.5 * gap[candidate, None]) & (length < _BORDER_REACH * near)
+        # the nearest _GAP_NEIGHBOURS points in the gap
+        order = np.argsort(np.where(inside, length, np.inf), axis=1)[:, :_GAP_NEIGHBOURS]
+        chosen = np.take_along_axis(inside, order, axis=1)
+        gap_points = np.stack(
+            [np.take_along_axis(x, order, axis=1), np.take_along_axis(y, order, axis=1)], axis=-1
         )
-        extra[candidate] = np.where(
-            found[:, None], np.column_stack([x[rows, nearest], y[rows, nearest]]), ghost
+        # the widest gap left by the nearest neighbours and the points found in the gap
+        # (points not found stand in at the nearest neighbour's direction)
+        filler = np.where(chosen[..., None], gap_points, planar[candidate, :1, :])
+        bounding = np.concatenate([planar[candidate], filler], axis=1)
+        rest_gap, rest_middle = _widest_gap(bounding)
+        # the largest empty disk touching the point in the middle of that gap has the
+        # cell's extent there as radius: wider than the spacing of the points around
+        # (its own, or the gap points' where they are sparser), it is a hole or a border
+        u = np.column_stack([np.cos(rest_middle), np.sin(rest_middle)])
+        ahead = np.einsum("ikd,id->ik", bounding, u)
+        bounding_half_square = np.concatenate(
+            [half_square[candidate], 0.5 * np.einsum("ikd,ikd->ik", filler, filler)], axis=1
         )
-        extra_half_square[candidate] = 0.5 * np.einsum("id,id->i", extra[candidate], extra[candidate])
-    planar = np.concatenate([planar, extra[:, None, :]], axis=1)
-    half_square = np.concatenate([half_square, extra_half_square[:, None]], axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            empty = np.where(ahead > 0, bounding_half_square / ahead, np.inf).min(axis=1)
+        gap_spacing = np.where(chosen, spacing[np.take_along_axis(far_index[:, 1:], order, axis=1)], 0.0)
+        scale = np.maximum(spacing[candidate], gap_spacing.max(axis=1))
+        border = (rest_gap > _BORDER_GAP) & (empty > _BORDER_EMPTY * scale)
+        ghost = spacing[candidate, None] * u
+        extra[candidate, :_GAP_NEIGHBOURS] = gap_points
+        extra_half_square[candidate, :_GAP_NEIGHBOURS] = np.where(
+            chosen, 0.5 * np.einsum("ikd,ikd->ik", gap_points, gap_points), np.inf
+        )
+        extra[candidate[border], _GAP_NEIGHBOURS] = ghost[border]
+        extra_half_square[candidate[border], _GAP_NEIGHBOURS] = 0.5 * np.einsum(
+            "id,id->i", ghost[border], ghost[border]
+        )
+    planar = np.concatenate([planar, extra], axis=1)
+    half_square = np.concatenate([half_square, extra_half_square], axis=1)
 
     wedge = 2 * np.pi / angles
     theta = (np.arange(angles) + 0.5) * wedge
@@ -317,7 +362,7 @@ def voronoi_pieces(
         f = np.sqrt(np.arange(ring_count + 1) / ring_count)
         centroid_fraction = (2.0 / 3.0) * (f[1:] ** 3 - f[:-1] ** 3) / (f[1:] ** 2 - f[:-1] ** 2)
         per = angles // sector_count
-        step = max(1, chunk // (angles * (k + 1)))
+        step = max(1, chunk // (angles * planar.shape[1]))
         for start in range(0, len(members), step):
             block = members[start : start + step]
             extent = _cell_radii(planar[block], half_square[block], radius[block], directions)  # (b, A)

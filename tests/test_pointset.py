@@ -66,6 +66,26 @@ def test_area_elements_follow_the_geometry_not_the_density():
     assert cloud.area_elements[~upper].sum() == pytest.approx(2 * np.pi, rel=0.05)
 
 
+def test_area_elements_of_a_sparse_curved_cloud_keep_the_chord_lengths():
+    # 1000 points on the unit sphere, 0.1 radii apart: neighbours projected straight onto
+    # the tangent plane come 0.5 % short in area; at their chord distances, 0.2 % or better
+    points = _sphere_points(1000, 3)
+    cloud = make_point_surface(points, points)
+    assert cloud.area == pytest.approx(4 * np.pi, rel=2e-3)
+
+
+def test_cells_stop_at_a_hole_wider_than_the_spacing():
+    # a unit square with a hole of radius 0.1, about 5.5 spacings of its 3000 points: the
+    # points across the hole do not bound the cells of its rim, which end near the rim
+    rng = np.random.default_rng(4)
+    flat = rng.uniform(size=(12000, 2))
+    flat = flat[np.linalg.norm(flat - 0.5, axis=1) >= 0.1][:3000]
+    cloud = make_point_surface(np.column_stack([flat, np.zeros(3000)]), np.tile([0, 0, 1.0], (3000, 1)))
+    assert cloud.area == pytest.approx(1 - np.pi * 0.1**2, rel=0.06)
+    rim = np.linalg.norm(cloud.points[:, :2] - 0.5, axis=1) < 0.13
+    assert cloud.area_elements[rim].sum() < 1.35 * np.pi * (0.13**2 - 0.1**2)
+
+
 def test_area_is_invariant_under_rotation_and_scales_with_the_square():
     points = _sphere_points(3000, 6)
     cloud = make_point_surface(points, points)
@@ -219,8 +239,9 @@ def test_uneven_bunny_cloud_samples_like_the_mesh_away_from_its_holes(bunny, une
 
 @pytest.mark.slow
 @pytest.mark.xfail(
-    reason="the bunny's five open holes are 4-16 scan spacings wide: the cloud's surface fills "
-    "their rims and samples spill into them (capacity cv 0.106 against 0.042)",
+    reason="the bunny's five open holes are 4-16 scan spacings wide and narrow in places: cells "
+    "across the narrow parts bound each other, the quadrature covers the rims and samples "
+    "sit on them (capacity cv 0.092 against 0.042)",
     strict=True,
 )
 def test_uneven_bunny_cloud_samples_like_the_mesh(bunny, uneven_bunny_runs):
