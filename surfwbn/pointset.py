@@ -46,6 +46,8 @@ _BORDER_REACH = 4.0
 _GAP_NEIGHBOURS = 12
 # an empty disk touching a point wider than this many spacings of the points around: a hole
 _BORDER_EMPTY = 1.5
+# most a neighbour's distance in the tangent plane is stretched to its length on the surface
+_MAX_STRETCH = 1.5
 # noise ratios of a clean and of a noisy scan, between which the neighbourhoods grow
 _CLEAN_RATIO = 0.2
 _NOISY_RATIO = 0.6
@@ -212,11 +214,13 @@ def _widest_gap(planar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return gaps[rows, widest], angle[rows, widest] + 0.5 * gaps[rows, widest]
 
 
-def _unfold(planar: np.ndarray, offset: np.ndarray) -> np.ndarray:
-    # neighbours in the tangent plane at their chord distance: the orthogonal projection
-    # shortens them by the curvature and by any tilt of the normal, shrinking the cells
-    length = np.maximum(np.linalg.norm(planar, axis=-1, keepdims=True), np.finfo(float).tiny)
-    return planar * (np.linalg.norm(offset, axis=-1, keepdims=True) / length)
+def _unfold(planar: np.ndarray, height: np.ndarray) -> np.ndarray:
+    # neighbours in the tangent plane at their length sqrt(r^2 + h^2) over it (to first
+    # order, the length on the surface): the orthogonal projection shortens them where
+    # the surface curves or the normal tilts, and shrinks the cells
+    length = np.maximum(np.hypot(planar[..., 0], planar[..., 1]), np.finfo(float).tiny)
+    stretch = np.minimum(np.sqrt(1.0 + (height / length) ** 2), _MAX_STRETCH)
+    return planar * stretch[..., None]
 
 
 def voronoi_pieces(
@@ -228,6 +232,7 @@ def voronoi_pieces(
     neighbours: int = _VORONOI_NEIGHBOURS,
     reach: int = _VORONOI_REACH,
     angles: int = _ANGLES,
+    noise: float = 0.0,
     chunk: int = 4_000_000,
 ) -> VoronoiPieces:
     r"""Each point's Voronoi cell in its tangent plane, its area, cut into small pieces.
@@ -268,6 +273,10 @@ def voronoi_pieces(
         The disk that bounds a cell reaches this neighbour.
     angles : int
         Wedges per cell (a power of 2).
+    noise : float
+        The scan's :func:`noise_ratio`. The neighbours' heights over the tangent plane
+        lengthen their distances on a clean scan (below 0.2), less so up to 0.6, and not
+        at all above, where they are mostly noise.
     chunk : int
         Largest (points x angles x neighbours) block computed at once (memory).
 
@@ -282,7 +291,10 @@ def voronoi_pieces(
     t1, t2 = tangent_frames(normals)
     offset = points[index] - points[:, None, :]
     planar = np.stack([np.einsum("ikd,id->ik", offset, t1), np.einsum("ikd,id->ik", offset, t2)], axis=-1)
-    planar = _unfold(planar, offset)
+    # heights over the tangent plane: the surface's on a clean scan, mostly noise on a
+    # noisy one, where they are let go
+    clean = 1.0 - float(np.clip((noise - _CLEAN_RATIO) / (_NOISY_RATIO - _CLEAN_RATIO), 0.0, 1.0))
+    planar = _unfold(planar, clean * np.einsum("ikd,id->ik", offset, normals))
     half_square = 0.5 * np.einsum("ikd,ikd->ik", planar, planar)
     ordered = np.sqrt(2.0 * np.sort(half_square, axis=1))
     radius = ordered[:, min(reach, k) - 1]
@@ -303,7 +315,8 @@ def voronoi_pieces(
         x = np.einsum("ikd,id->ik", far, t1[candidate])
         y = np.einsum("ikd,id->ik", far, t2[candidate])
         turn = np.angle(np.exp(1j * (np.arctan2(y, x) - middle[candidate, None])))
-        unfolded = _unfold(np.stack([x, y], axis=-1), far)
+        height = clean * np.einsum("ikd,id->ik", far, normals[candidate])
+        unfolded = _unfold(np.stack([x, y], axis=-1), height)
         x, y = unfolded[..., 0], unfolded[..., 1]
         length = np.hypot(x, y)
         # within a few spacings of either point: a sparser region beside a dense one
@@ -531,7 +544,7 @@ def make_point_surface(
             raise ValueError(f"{int(bad.sum())} normals are zero, NaN or infinite")
         unit = given / length[:, None]
         estimated = False
-    pieces = voronoi_pieces(distinct, unit, tree)
+    pieces = voronoi_pieces(distinct, unit, tree, noise=ratio)
     area_elements = np.bincount(pieces.owner, weights=pieces.areas, minlength=len(distinct))
     return PointSurface(
         points=distinct,

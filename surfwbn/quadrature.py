@@ -333,7 +333,7 @@ def point_quadrature(surface: PointSurface, m: int, *, lloyd_steps: int = 1) -> 
     spacing = quadrature_spacing(surface.area, m)
     # pieces per point so that each covers about POINT_PIECE_AREA quadrature cells
     wanted = np.clip(surface.area_elements / (POINT_PIECE_AREA * spacing**2), 4, 64)
-    pieces = voronoi_pieces(surface.points, surface.normals, surface.tree, wanted)
+    pieces = voronoi_pieces(surface.points, surface.normals, surface.tree, wanted, noise=surface.noise_ratio)
     piece_normals = surface.normals[pieces.owner]
     points, mass, normals = _cluster_pieces(
         pieces.centroids, pieces.areas, piece_normals, m, spacing, lloyd_steps
