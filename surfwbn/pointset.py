@@ -39,7 +39,7 @@ MIN_POINTS = 16
 # neighbours of the tangent-plane Voronoi cells and the wedges that measure them
 _VORONOI_NEIGHBOURS = 20
 _VORONOI_REACH = 8
-# an angular gap between neighbours wider than this marks a point on a border
+# an angular gap between neighbours wider than this may mark a point on a border
 _BORDER_GAP = np.pi / 2
 _BORDER_REACH = 4.0
 # points in such a gap that may bound a cell
@@ -303,8 +303,9 @@ def voronoi_pieces(
     # a wide gap among the nearest neighbours may also mean a denser region on one side:
     # the points in the gap (among four times as many neighbours) within a few local
     # spacings then bound the cell, as Voronoi neighbours; where they still leave a wide
-    # gap, the point is on a border and gets a ghost neighbour in the middle of that gap,
-    # one spacing away, which ends its cell half a spacing beyond it
+    # gap with a wide empty disk in it, the point is on a border and gets a ghost neighbour
+    # in the middle of that gap, one spacing away, which ends its cell half a spacing
+    # beyond it
     extra = np.zeros((n, _GAP_NEIGHBOURS + 1, 2))
     extra_half_square = np.full((n, _GAP_NEIGHBOURS + 1), np.inf)
     candidate = np.flatnonzero(gap > _BORDER_GAP)
