@@ -197,13 +197,16 @@ def test_two_sides_closer_than_the_spacing_are_blue_noise_each(shape):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["bunny", "spot"])
 def test_geodesic_and_euclidean_agree_on_smooth_meshes(name, request):
+    # means over three seeds: delta_min is one pair's distance and scatters by 0.05 from
+    # seed to seed within one metric, more than the metrics differ
     surface = request.getfixturevalue(name)
-    stats = {
-        metric: spacing_stats(surfwbn.sample(surface, 5000, seed=0, metric=metric).points, surface.area)
-        for metric in ("euclidean", "geodesic")
-    }
-    for field in ("delta_avg", "p01", "p05"):
-        assert abs(getattr(stats["geodesic"], field) - getattr(stats["euclidean"], field)) <= 0.02, field
-    # delta_min is one pair's distance: it scatters more between runs (spot: 0.70 geodesic
-    # against 0.63 Euclidean); geodesic costs must not make it worse
-    assert stats["geodesic"].delta_min >= stats["euclidean"].delta_min - 0.05
+    fields = ("delta_min", "delta_avg", "p01", "p05")
+    means = {}
+    for metric in ("euclidean", "geodesic"):
+        runs = [
+            spacing_stats(surfwbn.sample(surface, 5000, seed=seed, metric=metric).points, surface.area)
+            for seed in (0, 1, 2)
+        ]
+        means[metric] = {field: np.mean([getattr(run, field) for run in runs]) for field in fields}
+    for field in fields:
+        assert abs(means["geodesic"][field] - means["euclidean"][field]) <= 0.02, field
