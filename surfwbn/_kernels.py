@@ -60,25 +60,34 @@ if AVAILABLE:
                     out[p] = samples[k, 0] * qx + samples[k, 1] * qy + samples[k, 2] * qz
 
     @njit(parallel=True, cache=True)
-    def _quad_ctransform(cost_over_eps, f_over_eps, log_b, indptr, indices, kernel, g_over_eps):
+    def _ctransform_logits(cost_over_eps, f_over_eps, indptr, indices, shifted, row_max):
+        # per pair (f_k - C_jk) / eps less its row's maximum
         m = len(indptr) - 1
         for j in prange(m):
             start, stop = indptr[j], indptr[j + 1]
             top = np.float32(-np.inf)
             for p in range(start, stop):
                 logit = f_over_eps[indices[p]] - cost_over_eps[p]
-                kernel[p] = logit
+                shifted[p] = logit
                 if logit > top:
                     top = logit
+            row_max[j] = top
+            for p in range(start, stop):
+                shifted[p] -= top
+
+    @njit(parallel=True, cache=True)
+    def _ctransform_rows(log_b, indptr, kernel, row_max, g_over_eps):
+        # rows of exp(shifted) scaled to sum to b_j, and g_j / eps
+        m = len(indptr) - 1
+        for j in prange(m):
+            start, stop = indptr[j], indptr[j + 1]
             total = 0.0
             for p in range(start, stop):
-                value = np.exp(kernel[p] - top)
-                kernel[p] = value
-                total += value
+                total += kernel[p]
             scale = np.float32(np.exp(log_b[j]) / total)
             for p in range(start, stop):
                 kernel[p] *= scale
-            g_over_eps[j] = log_b[j] - top - np.log(total)
+            g_over_eps[j] = log_b[j] - row_max[j] - np.log(total)
 
     @njit(cache=True, inline="always")
     def _closest_on_triangle(p, a, b, c):
@@ -195,16 +204,20 @@ def pair_dot(indptr, indices, samples, quads, *, difference: bool) -> np.ndarray
 
 
 def quad_ctransform(cost_over_eps, f_over_eps, log_b, indptr, indices) -> tuple[np.ndarray, np.ndarray]:
-    """The c-transform of :func:`surfwbn.transport._quad_ctransform` in one pass per row.
+    """The c-transform of :func:`surfwbn.transport._quad_ctransform`, two compiled passes per row.
 
     ``f_over_eps`` is per sample (n,), not per pair. Returns g / eps (m,) float64 and the
     kernel (n_pairs,) float32 whose rows sum to b.
     """
     kernel = np.empty(len(indices), dtype=np.float32)
+    row_max = np.empty(len(indptr) - 1, dtype=np.float32)
     g_over_eps = np.empty(len(indptr) - 1, dtype=np.float64)
     f_over_eps = np.ascontiguousarray(f_over_eps, dtype=np.float32)
     with _threads_for(len(indices)):
-        _quad_ctransform(cost_over_eps, f_over_eps, log_b, indptr, indices, kernel, g_over_eps)
+        _ctransform_logits(cost_over_eps, f_over_eps, indptr, indices, kernel, row_max)
+        # numpy's exp runs in SIMD lanes, the compiled loop one pair at a time
+        np.exp(kernel, out=kernel)
+        _ctransform_rows(log_b, indptr, kernel, row_max, g_over_eps)
     return g_over_eps, kernel
 
 

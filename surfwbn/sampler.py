@@ -797,7 +797,9 @@ def _sinkhorn_tol(config: SamplerConfig, iteration: int) -> float:
 
 def _search_neighbours(problem: SamplingProblem, measure: Measure, points: np.ndarray) -> NeighbourTable:
     slack = problem.config.neighbour_slack * measure.radius
-    width = neighbour_count(measure.radius + slack, len(measure.samples) / problem.surface.area)
+    # a first k of 1.2 times the expected count: the few rows it leaves full are searched
+    # again wider (the same pairs as a larger first k, in less time)
+    width = neighbour_count(measure.radius + slack, len(measure.samples) / problem.surface.area, margin=1.2)
     quad_points = problem.quadrature_of(measure).points[measure.quad_index]
     return neighbour_table(points, quad_points, measure.radius, width, slack=slack)
 
