@@ -37,8 +37,7 @@ __all__ = [
     "pair_dot",
     "quad_ctransform",
     "closest_on_candidates",
-    "finite_counts",
-    "scatter_rows",
+    "rows_in_order",
 ]
 
 
@@ -149,25 +148,25 @@ if AVAILABLE:
                     out_edge[i] = boundary
             out_distance[i] = best
 
-    @njit(parallel=True, cache=True)
-    def _finite_counts(distance, out):
-        # the k-nearest query lists neighbours nearest first, missing ones (beyond the
-        # radius) as inf at the end: the count is the place of the first inf
-        rows, k = distance.shape
-        for r in prange(rows):
-            count = k
-            for c in range(k):
-                if not np.isfinite(distance[r, c]):
-                    count = c
-                    break
-            out[r] = count
-
-    @njit(parallel=True, cache=True)
-    def _scatter_rows(rows, index, counts, indptr, indices):
-        for r in prange(len(rows)):
-            start = indptr[rows[r]]
-            for c in range(counts[r]):
-                indices[start + c] = index[r, c]
+    @njit(cache=True)
+    def _rows_in_order(row, sample, indptr, n_samples, out):
+        # pairs sorted by (row, sample) with two stable counting sorts, by sample then by
+        # row: the order does not depend on how the search found them
+        count = np.zeros(n_samples + 1, dtype=np.int64)
+        for p in range(len(sample)):
+            count[sample[p] + 1] += 1
+        for k in range(n_samples):
+            count[k + 1] += count[k]
+        by_sample = np.empty(len(sample), dtype=np.int64)
+        for p in range(len(sample)):
+            by_sample[count[sample[p]]] = p
+            count[sample[p]] += 1
+        place = indptr[:-1].copy()
+        for q in range(len(by_sample)):
+            p = by_sample[q]
+            r = row[p]
+            out[place[r]] = sample[p]
+            place[r] += 1
 
 
 # Below this many pairs (or points) a kernel runs on one thread: waking the others costs
@@ -239,15 +238,8 @@ def closest_on_candidates(points, candidates, triangles):
     return out_points, out_face, out_distance, out_edge
 
 
-def finite_counts(distance: np.ndarray) -> np.ndarray:
-    """Per row of a k-nearest query's (rows, k) distances, how many are finite (int64)."""
-    out = np.empty(len(distance), dtype=np.int64)
-    with _threads_for(distance.size):
-        _finite_counts(distance, out)
+def rows_in_order(row: np.ndarray, sample: np.ndarray, indptr: np.ndarray, n_samples: int) -> np.ndarray:
+    """The pairs' samples in CSR order, sorted by (row, sample) (int32)."""
+    out = np.empty(len(sample), dtype=np.int32)
+    _rows_in_order(row, sample, indptr, int(n_samples), out)
     return out
-
-
-def scatter_rows(rows, index, counts, indptr, indices) -> None:
-    """Copy the first ``counts[r]`` entries of ``index[r]`` to row ``rows[r]`` of a CSR ``indices``."""
-    with _threads_for(index.size):
-        _scatter_rows(rows, index, counts, indptr, indices)

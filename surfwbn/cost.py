@@ -15,6 +15,8 @@ recomputed.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +30,8 @@ __all__ = [
     "SparseCost",
     "neighbour_count",
     "neighbour_table",
+    "quad_trees",
+    "QuadTrees",
     "euclidean_cost",
     "crease_factor",
     "crease_corrected_cost",
@@ -43,7 +47,7 @@ class NeighbourTable:
     indptr : (m + 1,) int array
         Row j (quadrature point j) holds pairs ``indptr[j]:indptr[j + 1]``; no row is empty.
     indices : (n_pairs,) int array
-        Sample of each pair, nearest first within a row.
+        Sample of each pair, in increasing order within a row.
     rows : (n_pairs,) int array
         Quadrature point of each pair.
     anchors : (n, 3) float array
@@ -120,16 +124,50 @@ def neighbour_count(radius: float, sample_density: float, *, margin: float = 2.0
     return int(max(8, np.ceil(margin * expected)))
 
 
+QuadTrees = tuple[tuple[int, cKDTree], ...]
+
+
+def quad_trees(quad_points: np.ndarray, parts: int | None = None) -> QuadTrees:
+    """KD-trees over consecutive slices of the quadrature points, one per search thread.
+
+    Parameters
+    ----------
+    quad_points : (m, 3) float array
+        Quadrature points; a quadrature lists them cell by cell of a grid, so consecutive
+        slices are compact regions and each tree is searched about as fast as a whole one.
+    parts : int, optional
+        Number of slices; by default one per KD-tree query thread
+        (:func:`surfwbn._threads.query_workers`), one for a small quadrature.
+
+    Returns
+    -------
+    tuple of (start, cKDTree)
+        Each slice's first index and tree.
+    """
+    m = len(quad_points)
+    if parts is None:
+        workers = query_workers(m)
+        parts = (os.cpu_count() or 1) if workers == -1 else workers
+    parts = int(max(1, min(parts, m)))
+    bounds = np.linspace(0, m, parts + 1).astype(int)
+    return tuple((int(a), cKDTree(quad_points[a:b])) for a, b in zip(bounds[:-1], bounds[1:], strict=True))
+
+
 def neighbour_table(
     samples: np.ndarray,
     quad_points: np.ndarray,
     radius: float,
-    k: int,
     *,
     slack: float = 0.0,
-    workers: int | None = None,
+    trees: QuadTrees | None = None,
 ) -> NeighbourTable:
     """All samples within ``radius + slack`` of each quadrature point.
+
+    The pairs come from dual-tree searches of the samples' KD-tree against the trees of
+    slices of the quadrature (:meth:`scipy.spatial.cKDTree.sparse_distance_matrix`, one
+    slice per thread), sorted by quadrature point and sample by counting sorts, so that
+    the table does not depend on the number of threads; an infinite radius pairs every
+    sample with every point.
 
     Parameters
     ----------
@@ -137,15 +175,11 @@ def neighbour_table(
     quad_points : (m, 3) float array
     radius : float
         Cut-off radius of the cost.
-    k : int
-        First guess of the most neighbours of a point; the k-nearest query is repeated
-        with a 1.5 times larger k for the points that have k neighbours inside the radius
-        until none has, so that no pair is missed.
     slack : float
         Extra search distance that lets the pairs be reused while samples move less.
-    workers : int, optional
-        Threads for the KD-tree query (-1: all cores); ``SURFWBN_THREADS`` or all cores
-        if omitted (:func:`surfwbn._threads.query_workers`).
+    trees : tuple of (start, cKDTree), optional
+        :func:`quad_trees` of ``quad_points``, when the caller keeps them; built here
+        otherwise.
 
     Returns
     -------
@@ -154,58 +188,57 @@ def neighbour_table(
         so that it can always send its mass somewhere.
     """
     n, m = len(samples), len(quad_points)
-    workers = query_workers(len(quad_points)) if workers is None else workers
     search = radius + slack
-    tree = cKDTree(samples)
-    k = int(min(max(k, 1), n))
-    # rows whose k nearest all lie inside the radius may have more: only those are
-    # queried again, with a 1.5 times larger k, until none is full
-    counts = np.zeros(m, dtype=np.int64)
-    found = []
-    todo = np.arange(m)
-    while len(todo):
-        distance, index = tree.query(quad_points[todo], k=k, distance_upper_bound=search, workers=workers)
-        distance = distance.reshape(len(todo), k)
-        index = index.reshape(len(todo), k)
-        if _kernels.AVAILABLE:
-            # finite distances come first in each row (nearest first)
-            row_counts = _kernels.finite_counts(distance)
-        else:
-            row_counts = np.isfinite(distance).sum(axis=1)
-        full = np.zeros(len(todo), dtype=bool) if k >= n else row_counts == k
-        empty = row_counts == 0
-        if empty.any():
-            _, nearest = tree.query(quad_points[todo[empty]], k=1, workers=workers)
-            index[empty, 0] = nearest
-            row_counts[empty] = 1
-        if not full.any():
-            counts[todo] = row_counts
-            found.append((todo, row_counts, index))
-            break
-        done = ~full
-        counts[todo[done]] = row_counts[done]
-        found.append((todo[done], row_counts[done], index[done]))
-        todo = todo[full]
-        k = int(min(np.ceil(1.5 * k), n))
-    index_type = np.int32 if counts.sum() < np.iinfo(np.int32).max else np.int64
-    indptr = np.concatenate([[0], np.cumsum(counts)]).astype(index_type)
-    indices = np.empty(int(indptr[-1]), dtype=np.int32)
-    for rows, row_counts, index in found:
-        # each row's pairs, nearest first, at its place in the CSR order
-        if _kernels.AVAILABLE:
-            _kernels.scatter_rows(rows, index, row_counts, indptr, indices)
-        else:
-            valid = np.arange(index.shape[1]) < row_counts[:, None]
-            rank = np.cumsum(valid, axis=1)[valid] - 1
-            indices[np.repeat(indptr[rows], row_counts) + rank] = index[valid]
+    if np.isfinite(search):
+        indptr, indices = _pairs_within(samples, quad_points, search, trees or quad_trees(quad_points))
+    else:
+        indptr = np.arange(0, m * n + 1, n, dtype=np.int64 if m * n >= np.iinfo(np.int32).max else np.int32)
+        indices = np.tile(np.arange(n, dtype=np.int32), m)
     return NeighbourTable(
         indptr=indptr,
         indices=indices,
-        rows=np.repeat(np.arange(m, dtype=np.int32), counts),
+        rows=np.repeat(np.arange(m, dtype=np.int32), np.diff(indptr)),
         anchors=np.array(samples, dtype=np.float64),
         search_radius=float(search),
         slack=float(slack),
     )
+
+
+def _pairs_within(
+    samples: np.ndarray, quad_points: np.ndarray, search: float, trees: QuadTrees
+) -> tuple[np.ndarray, np.ndarray]:
+    # CSR (rows = quadrature points) of every sample within ``search``; a row with none
+    # gets its nearest sample
+    m = len(quad_points)
+    tree = cKDTree(samples)
+
+    def search_slice(part: tuple[int, cKDTree]) -> tuple[np.ndarray, np.ndarray]:
+        start, quad_tree = part
+        pairs = tree.sparse_distance_matrix(quad_tree, search, output_type="ndarray")
+        return pairs["i"].astype(np.int32), pairs["j"].astype(np.int64) + start
+
+    if len(trees) > 1:  # the dual-tree search releases the GIL: one thread per slice
+        with ThreadPoolExecutor(len(trees)) as pool:
+            found = list(pool.map(search_slice, trees))
+    else:
+        found = [search_slice(trees[0])]
+    sample = np.concatenate([f[0] for f in found])
+    row = np.concatenate([f[1] for f in found])
+    counts = np.bincount(row, minlength=m)
+    empty = np.flatnonzero(counts == 0)
+    if len(empty):
+        _, nearest = tree.query(quad_points[empty], k=1)
+        sample = np.concatenate([sample, nearest.astype(np.int32)])
+        row = np.concatenate([row, empty])
+        counts[empty] = 1
+    index_type = np.int32 if len(sample) < np.iinfo(np.int32).max else np.int64
+    indptr = np.concatenate([[0], np.cumsum(counts)]).astype(index_type)
+    # sorted by (row, sample): the same table however the search was split or ordered
+    if _kernels.AVAILABLE:
+        indices = _kernels.rows_in_order(row, sample, indptr, len(samples))
+    else:
+        indices = sample[np.lexsort((sample, row))]
+    return indptr, indices
 
 
 def _pair_dot(table: NeighbourTable, sample_values: np.ndarray, quad_values: np.ndarray, *, difference: bool):

@@ -32,13 +32,21 @@ import logging
 import os
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._validate import positive_float, positive_int
 from .classes import ClassSpec, Measure, PointMeasures, build_measures, class_spec
-from .cost import NeighbourTable, crease_corrected_cost, euclidean_cost, neighbour_count, neighbour_table
+from .cost import (
+    NeighbourTable,
+    QuadTrees,
+    crease_corrected_cost,
+    euclidean_cost,
+    neighbour_count,
+    neighbour_table,
+    quad_trees,
+)
 from .density import DensityLike, density_masses
 from .geodesic import METRICS, GeodesicTable, geodesic_cost, geodesic_table, tangent_pull
 from .pointset import PointSurface
@@ -202,6 +210,10 @@ class SamplingProblem:
     class_masses : tuple of (m,) float arrays
         Each class's target measure on the shared quadrature (empty: read from the
         class measures, all on the shared quadrature).
+    quad_trees : tuple of QuadTrees
+        Per measure, the KD-trees of its quadrature points
+        (:func:`~surfwbn.cost.quad_trees`), built once for the neighbour searches
+        (empty: built at each search).
     """
 
     surface: Surface | PointSurface
@@ -214,6 +226,7 @@ class SamplingProblem:
     geodesic: GeodesicTable | None = None
     coarse_quadratures: tuple[Quadrature, ...] = ()
     class_masses: tuple[np.ndarray, ...] = ()
+    quad_trees: tuple[QuadTrees, ...] = field(default=(), repr=False)
 
     @property
     def n(self) -> int:
@@ -561,7 +574,21 @@ def prepare(
         geodesic=geodesic,
         coarse_quadratures=coarse,
         class_masses=tuple(class_masses),
+        quad_trees=_quad_trees(measures, (quadrature, *coarse)),
     )
+
+
+def _quad_trees(measures: Sequence[Measure], quadratures: Sequence[Quadrature]) -> tuple[QuadTrees, ...]:
+    # the KD-trees of each distinct set of quadrature points (measures of one level and
+    # support share theirs)
+    built: dict[tuple[int, bytes], QuadTrees] = {}
+    trees = []
+    for measure in measures:
+        key = (measure.level, np.asarray(measure.quad_index).tobytes())
+        if key not in built:
+            built[key] = quad_trees(quadratures[measure.level].points[measure.quad_index])
+        trees.append(built[key])
+    return tuple(trees)
 
 
 # A measure moves to a quadrature of its own when that has at most this share of the
@@ -795,13 +822,12 @@ def _sinkhorn_tol(config: SamplerConfig, iteration: int) -> float:
     return max(config.sinkhorn_tol, config.sinkhorn_start_tol * ratio**iteration)
 
 
-def _search_neighbours(problem: SamplingProblem, measure: Measure, points: np.ndarray) -> NeighbourTable:
+def _search_neighbours(problem: SamplingProblem, i: int, points: np.ndarray) -> NeighbourTable:
+    measure = problem.measures[i]
     slack = problem.config.neighbour_slack * measure.radius
-    # a first k of 1.2 times the expected count: the few rows it leaves full are searched
-    # again wider (the same pairs as a larger first k, in less time)
-    width = neighbour_count(measure.radius + slack, len(measure.samples) / problem.surface.area, margin=1.2)
     quad_points = problem.quadrature_of(measure).points[measure.quad_index]
-    return neighbour_table(points, quad_points, measure.radius, width, slack=slack)
+    trees = problem.quad_trees[i] if problem.quad_trees else None
+    return neighbour_table(points, quad_points, measure.radius, slack=slack, trees=trees)
 
 
 @dataclass(frozen=True)
@@ -829,7 +855,7 @@ def _measure_update(
     quad_points = quadrature.points[measure.quad_index]
     table = state.neighbours[i]
     if table is None or not table.is_current(points):
-        table = _search_neighbours(problem, measure, points)
+        table = _search_neighbours(problem, i, points)
     cost = euclidean_cost(table, points, quad_points, measure.radius)
     sample_normals = state.normals[measure.samples]
     along = None

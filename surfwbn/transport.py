@@ -164,7 +164,7 @@ def sinkhorn(
     >>> from surfwbn.cost import euclidean_cost, neighbour_table
     >>> rng = np.random.default_rng(0)
     >>> x, y = rng.random((5, 3)), rng.random((40, 3))
-    >>> c = euclidean_cost(neighbour_table(x, y, np.inf, 5), x, y, np.inf)
+    >>> c = euclidean_cost(neighbour_table(x, y, np.inf), x, y, np.inf)
     >>> c.table.n_pairs
     200
     >>> plan = sinkhorn(c, np.full(5, 0.2), np.full(40, 1 / 40), eps=0.05, tol=1e-6)

@@ -25,8 +25,7 @@ def _kept(cost, shape):
 def test_every_pair_within_the_radius_is_kept_with_its_cost(clouds):
     samples, quad = clouds
     radius = 0.15
-    # a first guess far too small: the search widens until nothing is missed
-    table = neighbour_table(samples, quad, radius, 2)
+    table = neighbour_table(samples, quad, radius)
     cost = euclidean_cost(table, samples, quad, radius)
     dense = ((quad[:, None, :] - samples[None, :, :]) ** 2).sum(-1)
     inside = dense <= radius**2
@@ -37,15 +36,16 @@ def test_every_pair_within_the_radius_is_kept_with_its_cost(clouds):
     outside_kept = kept & ~inside
     assert np.all(outside_kept.sum(axis=1) <= 1)
     assert np.all(~outside_kept.any(axis=1) | ~inside.any(axis=1))
-    # CSR layout: rows sorted, none empty, nearest first
+    # CSR layout: rows sorted, none empty, samples increasing within a row (no pair twice)
     assert np.all(np.diff(table.rows) >= 0) and np.all(np.diff(table.indptr) >= 1)
-    np.testing.assert_array_equal(table.indices[table.indptr[:-1]], dense.argmin(axis=1))
+    key = table.rows.astype(np.int64) * len(samples) + table.indices
+    assert np.all(np.diff(key) > 0)
     assert cost.n_pairs == int(inside.sum())
 
 
 def test_rows_with_no_sample_in_range_keep_the_nearest(clouds):
     samples, quad = clouds
-    table = neighbour_table(samples, quad, 1e-6, 8)
+    table = neighbour_table(samples, quad, 1e-6)
     assert table.n_pairs == len(quad)
     nearest = ((quad[:, None, :] - samples[None]) ** 2).sum(-1).argmin(axis=1)
     np.testing.assert_array_equal(table.indices, nearest)
@@ -53,7 +53,7 @@ def test_rows_with_no_sample_in_range_keep_the_nearest(clouds):
 
 def test_reuse_is_allowed_only_within_the_slack(clouds):
     samples, quad = clouds
-    table = neighbour_table(samples, quad, 0.1, 40, slack=0.02)
+    table = neighbour_table(samples, quad, 0.1, slack=0.02)
     assert table.is_current(samples + 0.01)
     moved = samples.copy()
     moved[7, 0] += 0.03
@@ -85,7 +85,7 @@ def test_crease_correction_on_a_right_angle():
     # the quadrature point is on the other face of a 90-degree crease along the x axis
     samples = np.array([[0.0, 0.5, 0.0]])  # on the face z = 0 (normal +z)
     quad = np.array([[0.0, 0.0, -0.5], [0.0, 0.9, 0.0]])  # on the face y = 0 (normal -y), same face
-    table = neighbour_table(samples, quad, np.inf, 1)
+    table = neighbour_table(samples, quad, np.inf)
     cost = euclidean_cost(table, samples, quad, np.inf)
     corrected = crease_corrected_cost(
         cost, np.array([[0.0, 0.0, 1.0]]), np.array([[0, -1.0, 0], [0, 0, 1.0]])

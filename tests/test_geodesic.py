@@ -42,7 +42,7 @@ def test_plane_geodesic_costs_equal_euclidean_costs():
     problem = prepare(surface, 300, SamplerConfig(metric="geodesic"))
     table, measure = problem.geodesic, problem.measures[0]
     samples = np.random.default_rng(0).random((300, 3)) * [1, 1, 0]
-    pairs = neighbour_table(samples, problem.quadrature.points, measure.radius, 60)
+    pairs = neighbour_table(samples, problem.quadrature.points, measure.radius)
     chord = euclidean_cost(pairs, samples, problem.quadrature.points, measure.radius)
     normals = np.tile([0.0, 0.0, 1.0], (300, 1))
     along = geodesic_cost(table, chord, samples, normals)

@@ -35,7 +35,7 @@ def _clouds(seed=0, n=300, m=3000):
 
 def test_pair_costs_match_the_numpy_code(numpy_only):
     samples, quads, normals, quad_normals = _clouds()
-    table = neighbour_table(samples, quads, 0.15, 8)
+    table = neighbour_table(samples, quads, 0.15)
 
     def costs():
         cost = euclidean_cost(table, samples, quads, 0.15)
@@ -54,9 +54,9 @@ def test_pair_costs_match_the_numpy_code(numpy_only):
 def test_neighbour_tables_match_the_numpy_code(numpy_only):
     samples, quads, _, _ = _clouds(seed=3)
     quads[:5] += 5.0  # far from every sample: each keeps its nearest one only
-    # k = 4 is too small for most rows: they are searched again with a wider k
-    compiled = neighbour_table(samples, quads, 0.2, 4)
-    reference = numpy_only(neighbour_table, samples, quads, 0.2, 4)
+    # the counting sort into rows against numpy's stable argsort
+    compiled = neighbour_table(samples, quads, 0.2)
+    reference = numpy_only(neighbour_table, samples, quads, 0.2)
     np.testing.assert_array_equal(compiled.indptr, reference.indptr)
     np.testing.assert_array_equal(compiled.indices, reference.indices)
     assert np.all(np.diff(compiled.indptr)[:5] == 1)
@@ -68,7 +68,7 @@ def test_neighbour_tables_match_the_numpy_code(numpy_only):
 
 def test_sinkhorn_plans_match_the_numpy_code(numpy_only):
     samples, quads, _, _ = _clouds(seed=1)
-    table = neighbour_table(samples, quads, 0.2, 8)
+    table = neighbour_table(samples, quads, 0.2)
     cost = euclidean_cost(table, samples, quads, 0.2)
     a, b = np.full(len(samples), 1 / len(samples)), np.full(len(quads), 1 / len(quads))
     warm = np.random.default_rng(2).normal(scale=1e-3, size=len(samples))

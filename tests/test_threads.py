@@ -22,11 +22,15 @@ def test_bad_thread_counts_are_refused(monkeypatch, value):
         query_workers()
 
 
-def test_one_thread_gives_the_same_neighbours(monkeypatch):
+def test_the_table_does_not_depend_on_the_threads(monkeypatch):
+    from surfwbn.cost import quad_trees
+
     rng = np.random.default_rng(0)
-    samples, quad = rng.random((2000, 3)), rng.random((25000, 3))  # a query large enough for threads
-    monkeypatch.delenv("SURFWBN_THREADS", raising=False)
-    everywhere = neighbour_table(samples, quad, 0.05, 8)
+    samples, quad = rng.random((2000, 3)), rng.random((25000, 3))  # large enough for threads
+    tables = [neighbour_table(samples, quad, 0.05, trees=quad_trees(quad, parts)) for parts in (1, 2, 3)]
     monkeypatch.setenv("SURFWBN_THREADS", "1")
-    one = neighbour_table(samples, quad, 0.05, 8)
-    assert np.array_equal(everywhere.indptr, one.indptr) and np.array_equal(everywhere.indices, one.indices)
+    tables.append(neighbour_table(samples, quad, 0.05))
+    for table in tables[1:]:
+        assert np.array_equal(table.indptr, tables[0].indptr)
+        assert np.array_equal(table.indices, tables[0].indices)
+    assert len(quad_trees(quad, 3)) == 3 and len(quad_trees(quad[:100])) == 1
