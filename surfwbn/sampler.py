@@ -399,7 +399,8 @@ def memory_estimate(
     Returns
     -------
     int
-        Bytes: pairs per quadrature point (the k-nearest width of the search) times the
+        Bytes: pairs per quadrature point (twice the expected number within the search
+        radius) times the
         quadrature size times the number of measures, plus terms linear in the
         quadrature size and the face count. Nothing grows with n * m.
 
