@@ -400,9 +400,8 @@ def memory_estimate(
     -------
     int
         Bytes: pairs per quadrature point (twice the expected number within the search
-        radius) times the
-        quadrature size times the number of measures, plus terms linear in the
-        quadrature size and the face count. Nothing grows with n * m.
+        radius) times the quadrature size times the number of measures, plus terms
+        linear in the quadrature size and the face count. Nothing grows with n * m.
 
     Examples
     --------
