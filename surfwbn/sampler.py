@@ -738,7 +738,7 @@ def _layered_start(
 
 def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerState:
     """A seeded, stratified start: one quadrature point per 1/N of mass along a Morton
-    curve, then a few Lloyd steps; classes interleaved along the curve.
+    curve, then a few Lloyd steps; several classes laid in layers.
 
     Ordering the quadrature along a space-filling curve and picking one point at a random
     quantile inside each of N equal-mass stretches gives exactly N distinct, well spread
