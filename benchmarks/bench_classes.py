@@ -39,16 +39,20 @@ def _run(case: dict) -> dict:
 
     planar = case["mesh"] is None
     surface = surfwbn.unit_square() if planar else load_surface(case["mesh"])
+    from surfwbn.classes import class_spec
+    from surfwbn.sampler import SamplerConfig, initial_state, prepare, result_from_state, step
+
+    config = SamplerConfig(
+        quad_ratio=case.get("quad_ratio", 1 / 8), **({"eps": case["eps"]} if "eps" in case else {})
+    )
     baseline = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     start = time.perf_counter()
-    result = surfwbn.sample(
-        surface,
-        case["counts"],
-        combos=case["combos"],
-        seed=0,
-        quad_ratio=case.get("quad_ratio", 1 / 8),
-        **({"eps": case["eps"]} if "eps" in case else {}),
-    )
+    # the loop of surfwbn.sample, driven here to keep the final state for the plans
+    problem = prepare(surface, class_spec(case["counts"], combos=case["combos"]), config)
+    state = initial_state(problem, 0)
+    while state.iteration < config.iteration_cap(len(case["counts"])) and not state.converged:
+        state = step(problem, state)
+    result = result_from_state(problem, state, seed=0)
     seconds = time.perf_counter() - start
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - baseline
     row = {
@@ -63,26 +67,13 @@ def _run(case: dict) -> dict:
     ]
     row["union"] = _stats(result.points, surface.area, planar)
     if case.get("conflicts"):
-        from surfwbn.analysis import conflicts_ratio
+        from surfwbn.analysis import conflicts_ratio, plan_conflicts_ratio
         from surfwbn.quadrature import square_grid_quadrature
 
         dense = square_grid_quadrature(250**2)
         row["conflicts_ratio"] = conflicts_ratio(result.points, result.classes, dense.points, dense.masses)
-        row["plan_conflicts_ratio"] = _plan_conflicts(surface, case)
+        row["plan_conflicts_ratio"] = plan_conflicts_ratio(problem, state)
     return row
-
-
-def _plan_conflicts(surface, case: dict) -> float:
-    # the same run driven step by step, to keep its final state for the plans' centroids
-    from surfwbn.analysis import plan_conflicts_ratio
-    from surfwbn.sampler import SamplerConfig, initial_state, prepare, step
-
-    config = SamplerConfig(eps=case["eps"])
-    problem = prepare(surface, case["counts"], config)
-    state = initial_state(problem, 0)
-    while state.iteration < config.iteration_cap(len(case["counts"])) and not state.converged:
-        state = step(problem, state)
-    return plan_conflicts_ratio(problem, state)
 
 
 def main(argv: list[str] | None = None) -> int:

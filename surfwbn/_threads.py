@@ -14,9 +14,9 @@ __all__ = ["query_workers"]
 
 
 # Below this many query points a KD-tree query runs on one thread: scipy starts Python
-# threads for each query, which costs more than a small query gains (measured in the
-# sampler's loop on two cores: two classes of 512 on the square, 16k-point queries, ran
-# 10-15 % faster on one thread)
+# threads for each query, which costs about as much as a small query gains (the
+# projections and Lloyd steps of two or three classes of 512 on the square ran as fast
+# or slightly faster on one thread, on two cores)
 SMALL_QUERY = 20_000
 
 

@@ -200,6 +200,8 @@ class SamplingProblem:
     classes : (N,) int array
         Class of each sample.
     config : SamplerConfig
+    class_masses : tuple of (m,) float arrays
+        Each class's target measure on the shared quadrature.
     geodesic : GeodesicTable or None
         The quadrature pairs whose distance along the surface exceeds the chord (geodesic
         metric only).
@@ -207,9 +209,6 @@ class SamplingProblem:
         Coarser quadratures of the same surface for measures of fewer samples (a class
         of n_i samples needs only n_i / quad_ratio points); a measure's ``level`` k > 0
         refers to the (k-1)-th.
-    class_masses : tuple of (m,) float arrays
-        Each class's target measure on the shared quadrature (empty: read from the
-        class measures, all on the shared quadrature).
     quad_trees : tuple of QuadTrees
         Per measure, the KD-trees of its quadrature points
         (:func:`~surfwbn.cost.quad_trees`), built once for the neighbour searches
@@ -223,9 +222,9 @@ class SamplingProblem:
     measures: tuple[Measure, ...]
     classes: np.ndarray
     config: SamplerConfig
+    class_masses: tuple[np.ndarray, ...]
     geodesic: GeodesicTable | None = None
     coarse_quadratures: tuple[Quadrature, ...] = ()
-    class_masses: tuple[np.ndarray, ...] = ()
     quad_trees: tuple[QuadTrees, ...] = field(default=(), repr=False)
 
     @property
@@ -693,12 +692,7 @@ def _stratified_start(
 
 def quadrature_masses_of(problem: SamplingProblem, class_index: int) -> np.ndarray:
     """The target measure of one class on the whole shared quadrature, shape (m,)."""
-    if problem.class_masses:
-        return problem.class_masses[class_index]
-    measure = problem.measures[class_index]
-    masses = np.zeros(problem.quadrature.size)
-    masses[measure.quad_index] = measure.quad_masses
-    return masses
+    return problem.class_masses[class_index]
 
 
 # In the layered start, the share of a class's own Lloyd centroid in each step (the rest is
