@@ -38,6 +38,8 @@ __all__ = [
     "quad_ctransform",
     "closest_on_candidates",
     "rows_in_order",
+    "kept_counts",
+    "merge_rows",
 ]
 
 
@@ -169,6 +171,38 @@ if AVAILABLE:
             place[r] += 1
 
 
+    @njit(cache=True)
+    def _kept_counts(indptr, indices, moved, out):
+        # pairs per row whose sample has not moved
+        for j in range(len(indptr) - 1):
+            count = 0
+            for p in range(indptr[j], indptr[j + 1]):
+                if not moved[indices[p]]:
+                    count += 1
+            out[j] = count
+
+    @njit(cache=True)
+    def _merge_rows(indptr, indices, moved, new_indptr, new_indices, out_indptr, out_indices, out_rows):
+        # per row, the kept old pairs and the new ones merged by sample (both ascending)
+        for j in range(len(indptr) - 1):
+            a, a_end = indptr[j], indptr[j + 1]
+            b, b_end = new_indptr[j], new_indptr[j + 1]
+            w = out_indptr[j]
+            while True:
+                while a < a_end and moved[indices[a]]:
+                    a += 1
+                if a < a_end and (b >= b_end or indices[a] < new_indices[b]):
+                    out_indices[w] = indices[a]
+                    a += 1
+                elif b < b_end:
+                    out_indices[w] = new_indices[b]
+                    b += 1
+                else:
+                    break
+                out_rows[w] = j
+                w += 1
+
+
 # Below this many pairs (or points) a kernel runs on one thread: waking the others costs
 # more than they save, and far more on a machine whose cores are busy with other work.
 PARALLEL_MIN_WORK = 500_000
@@ -243,3 +277,28 @@ def rows_in_order(row: np.ndarray, sample: np.ndarray, indptr: np.ndarray, n_sam
     out = np.empty(len(sample), dtype=np.int32)
     _rows_in_order(row, sample, indptr, int(n_samples), out)
     return out
+
+
+def kept_counts(indptr: np.ndarray, indices: np.ndarray, moved: np.ndarray) -> np.ndarray:
+    """Pairs per row of a CSR table whose sample is not flagged in ``moved`` (n,) bool."""
+    out = np.empty(len(indptr) - 1, dtype=np.int64)
+    _kept_counts(indptr, indices, moved, out)
+    return out
+
+
+def merge_rows(
+    indptr: np.ndarray,
+    indices: np.ndarray,
+    moved: np.ndarray,
+    new_indptr: np.ndarray,
+    new_indices: np.ndarray,
+    out_indptr: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A CSR table's pairs of unmoved samples merged, row by row and in sample order, with
+    new pairs (CSR ``new_indptr``/``new_indices``, samples ascending per row) into rows
+    laid out by ``out_indptr``. Returns the indices and the row of each pair (int32)."""
+    total = int(out_indptr[-1])
+    out_indices = np.empty(total, dtype=np.int32)
+    out_rows = np.empty(total, dtype=np.int32)
+    _merge_rows(indptr, indices, moved, new_indptr, new_indices, out_indptr, out_indices, out_rows)
+    return out_indices, out_rows

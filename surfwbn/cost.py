@@ -10,7 +10,8 @@ defaults), never with n * m.
 Samples move little between iterations, so the neighbours are searched with a slightly
 larger radius and reused: while no sample has moved by more than the slack since the
 search, every pair within the cut-off radius is still among them and only the costs are
-recomputed.
+recomputed. When a few samples have moved farther, only theirs are searched again
+(:func:`refreshed_table`).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ __all__ = [
     "SparseCost",
     "neighbour_count",
     "neighbour_table",
+    "refreshed_table",
     "quad_trees",
     "QuadTrees",
     "euclidean_cost",
@@ -209,26 +211,41 @@ def _pairs_within(
 ) -> tuple[np.ndarray, np.ndarray]:
     # CSR (rows = quadrature points) of every sample within ``search``; a row with none
     # gets its nearest sample
-    m = len(quad_points)
     tree = cKDTree(samples)
+    sample, row = _search_pairs(tree, np.arange(len(samples), dtype=np.int32), search, trees)
+    return _in_rows(sample, row, samples, quad_points, tree)
+
+
+def _search_pairs(
+    tree: cKDTree, labels: np.ndarray, search: float, trees: QuadTrees
+) -> tuple[np.ndarray, np.ndarray]:
+    # (sample, row) of every pair within ``search`` of the points of ``tree``, which are
+    # the samples ``labels``
 
     def search_slice(part: tuple[int, cKDTree]) -> tuple[np.ndarray, np.ndarray]:
         start, quad_tree = part
         pairs = tree.sparse_distance_matrix(quad_tree, search, output_type="ndarray")
-        return pairs["i"].astype(np.int32), pairs["j"].astype(np.int64) + start
+        return labels[pairs["i"]], pairs["j"].astype(np.int64) + start
 
-    if len(trees) > 1:  # the dual-tree search releases the GIL: one thread per slice
+    if len(trees) > 1 and tree.n >= 1000:  # the dual-tree search releases the GIL: one thread per slice
         with ThreadPoolExecutor(len(trees)) as pool:
             found = list(pool.map(search_slice, trees))
     else:
-        found = [search_slice(trees[0])]
-    sample = np.concatenate([f[0] for f in found])
-    row = np.concatenate([f[1] for f in found])
+        found = [search_slice(part) for part in trees]
+    return np.concatenate([f[0] for f in found]), np.concatenate([f[1] for f in found])
+
+
+def _in_rows(
+    sample: np.ndarray, row: np.ndarray, samples: np.ndarray, quad_points: np.ndarray, tree: cKDTree | None
+) -> tuple[np.ndarray, np.ndarray]:
+    # CSR arrays of the pairs (sample, row), sorted by (row, sample), every empty row given
+    # its nearest sample
+    m = len(quad_points)
     counts = np.bincount(row, minlength=m)
     empty = np.flatnonzero(counts == 0)
     if len(empty):
-        _, nearest = tree.query(quad_points[empty], k=1)
-        sample = np.concatenate([sample, nearest.astype(np.int32)])
+        _, nearest = (tree or cKDTree(samples)).query(quad_points[empty], k=1)
+        sample = np.concatenate([sample, nearest.astype(sample.dtype)])
         row = np.concatenate([row, empty])
         counts[empty] = 1
     index_type = np.int32 if len(sample) < np.iinfo(np.int32).max else np.int64
@@ -239,6 +256,111 @@ def _pairs_within(
     else:
         indices = sample[np.lexsort((sample, row))]
     return indptr, indices
+
+
+# A table is searched again in full when more than this share of its samples has moved
+# beyond the slack; fewer are searched again on their own.
+_PARTIAL_SHARE = 0.1
+
+
+def refreshed_table(
+    table: NeighbourTable | None,
+    samples: np.ndarray,
+    quad_points: np.ndarray,
+    radius: float,
+    *,
+    slack: float = 0.0,
+    trees: QuadTrees | None = None,
+) -> NeighbourTable:
+    """A neighbour table that is complete for ``samples``, reusing ``table`` where it can.
+
+    While every sample is within the slack of its anchor the table is returned as it is.
+    When a few samples have moved farther (at most a tenth of them: after the first
+    iterations, 0.1-3 % of the samples trigger each search), only their pairs are
+    searched again, at their new positions, which become their anchors, and merged row by
+    row into the others; a row left with no pair gets its nearest sample. Otherwise, or
+    without a table, everything is searched (:func:`neighbour_table`).
+
+    Parameters
+    ----------
+    table : NeighbourTable or None
+        A table of the same samples and quadrature points, searched with the same
+        radius and slack.
+    samples : (n, 3) float array
+        Current sample positions.
+    quad_points : (m, 3) float array
+    radius, slack : float
+        As for :func:`neighbour_table`.
+    trees : tuple of (start, cKDTree), optional
+        :func:`quad_trees` of ``quad_points``.
+
+    Returns
+    -------
+    NeighbourTable
+        Every pair within ``radius`` of the current samples is in it; every row keeps at
+        least one sample.
+    """
+    if table is None or samples.shape != table.anchors.shape or not np.isfinite(table.search_radius):
+        return neighbour_table(samples, quad_points, radius, slack=slack, trees=trees)
+    offset = samples - table.anchors
+    moved = np.einsum("ij,ij->i", offset, offset) > table.slack**2
+    count = int(np.count_nonzero(moved))
+    if count == 0:
+        return table
+    if count > _PARTIAL_SHARE * len(samples):
+        return neighbour_table(samples, quad_points, radius, slack=slack, trees=trees)
+    movers = np.flatnonzero(moved).astype(table.indices.dtype)
+    found_sample, found_row = _search_pairs(
+        cKDTree(samples[movers]), movers, table.search_radius, trees or quad_trees(quad_points)
+    )
+    if _kernels.AVAILABLE:
+        indptr, indices, rows = _merged_rows(table, moved, found_sample, found_row, samples, quad_points)
+    else:
+        keep = ~moved[table.indices]
+        sample = np.concatenate([table.indices[keep], found_sample])
+        row = np.concatenate([table.rows[keep].astype(np.int64), found_row])
+        indptr, indices = _in_rows(sample, row, samples, quad_points, None)
+        rows = np.repeat(np.arange(len(quad_points), dtype=np.int32), np.diff(indptr))
+    anchors = table.anchors.copy()
+    anchors[movers] = samples[movers]
+    return NeighbourTable(
+        indptr=indptr,
+        indices=indices,
+        rows=rows,
+        anchors=anchors,
+        search_radius=table.search_radius,
+        slack=table.slack,
+    )
+
+
+def _merged_rows(
+    table: NeighbourTable,
+    moved: np.ndarray,
+    found_sample: np.ndarray,
+    found_row: np.ndarray,
+    samples: np.ndarray,
+    quad_points: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    # the table's pairs of unmoved samples and the movers' new pairs, merged row by row in
+    # one pass (no sort of the whole table); a row left empty gets its nearest sample
+    m = len(quad_points)
+    kept = _kernels.kept_counts(table.indptr, table.indices, moved)
+    found_counts = np.bincount(found_row, minlength=m)
+    empty = np.flatnonzero(kept + found_counts == 0)
+    if len(empty):
+        _, nearest = cKDTree(samples).query(quad_points[empty], k=1)
+        found_sample = np.concatenate([found_sample, nearest.astype(found_sample.dtype)])
+        found_row = np.concatenate([found_row, empty])
+        found_counts[empty] = 1
+    order = np.lexsort((found_sample, found_row))
+    found_indptr = np.concatenate([[0], np.cumsum(found_counts)])
+    counts = kept + found_counts
+    index_type = np.int32 if counts.sum() < np.iinfo(np.int32).max else np.int64
+    indptr = np.concatenate([[0], np.cumsum(counts)]).astype(index_type)
+    indices, rows = _kernels.merge_rows(
+        table.indptr, table.indices, moved, found_indptr, found_sample[order], indptr
+    )
+    return indptr, indices, rows
 
 
 def _pair_dot(table: NeighbourTable, sample_values: np.ndarray, quad_values: np.ndarray, *, difference: bool):

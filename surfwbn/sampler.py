@@ -44,8 +44,8 @@ from .cost import (
     crease_corrected_cost,
     euclidean_cost,
     neighbour_count,
-    neighbour_table,
     quad_trees,
+    refreshed_table,
 )
 from .density import DensityLike, density_masses
 from .geodesic import METRICS, GeodesicTable, geodesic_cost, geodesic_table, tangent_pull
@@ -816,12 +816,15 @@ def _sinkhorn_tol(config: SamplerConfig, iteration: int) -> float:
     return max(config.sinkhorn_tol, config.sinkhorn_start_tol * ratio**iteration)
 
 
-def _search_neighbours(problem: SamplingProblem, i: int, points: np.ndarray) -> NeighbourTable:
+def _current_neighbours(
+    problem: SamplingProblem, i: int, points: np.ndarray, table: NeighbourTable | None
+) -> NeighbourTable:
+    # measure i's neighbour table for the samples at ``points``: the last one, refreshed
     measure = problem.measures[i]
     slack = problem.config.neighbour_slack * measure.radius
     quad_points = problem.quadrature_of(measure).points[measure.quad_index]
     trees = problem.quad_trees[i] if problem.quad_trees else None
-    return neighbour_table(points, quad_points, measure.radius, slack=slack, trees=trees)
+    return refreshed_table(table, points, quad_points, measure.radius, slack=slack, trees=trees)
 
 
 @dataclass(frozen=True)
@@ -847,9 +850,7 @@ def _measure_update(
     correct_creases = config.crease_correction and problem.surface.planar_extent is None and geodesic is None
     points = state.points[measure.samples]
     quad_points = quadrature.points[measure.quad_index]
-    table = state.neighbours[i]
-    if table is None or not table.is_current(points):
-        table = _search_neighbours(problem, i, points)
+    table = _current_neighbours(problem, i, points, state.neighbours[i])
     cost = euclidean_cost(table, points, quad_points, measure.radius)
     sample_normals = state.normals[measure.samples]
     along = None

@@ -7,7 +7,10 @@ from surfwbn.cost import (
     euclidean_cost,
     neighbour_count,
     neighbour_table,
+    quad_trees,
+    refreshed_table,
 )
+from surfwbn import _kernels
 
 
 @pytest.fixture()
@@ -64,6 +67,57 @@ def test_reuse_is_allowed_only_within_the_slack(clouds):
     cost = euclidean_cost(table, shifted, quad, 0.1)
     dense = ((quad[:, None, :] - shifted[None]) ** 2).sum(-1)
     assert np.all(_kept(cost, dense.shape)[dense <= 0.01])
+
+
+def _pair_set(table):
+    return set(zip(table.rows.tolist(), table.indices.tolist(), strict=True))
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_refreshed_table_searches_again_only_the_samples_that_moved_too_far(clouds, monkeypatch, compiled):
+    if compiled and not _kernels.AVAILABLE:
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(_kernels, "AVAILABLE", compiled and _kernels.AVAILABLE)
+    samples, quad = clouds
+    radius, slack = 0.1, 0.02
+    trees = quad_trees(quad, 2)
+    table = neighbour_table(samples, quad, radius, slack=slack, trees=trees)
+    assert refreshed_table(table, samples + 0.01, quad, radius, slack=slack, trees=trees) is table
+    moved = samples.copy()
+    movers = [3, 50, 51, 120]
+    moved[movers] += [0.3, -0.2, 0.05]  # far from where they were searched
+    refreshed = refreshed_table(table, moved, quad, radius, slack=slack, trees=trees)
+    # the movers' pairs are those of a fresh search from their new places, the others'
+    # are kept as they were (a row left with no pair gets its nearest sample), and only
+    # the movers take new anchors
+    fresh = _pair_set(neighbour_table(moved, quad, radius, slack=slack))
+    pairs = _pair_set(refreshed)
+    stayed = set(range(len(samples))) - set(movers)
+    before = {p for p in _pair_set(table) if p[1] in stayed}
+    after = {p for p in pairs if p[1] in stayed}
+    assert before <= after
+    lengths = np.diff(refreshed.indptr)
+    assert all(lengths[row] == 1 for row, _ in after - before)
+    mover_pairs = {p for p in pairs if p[1] in movers}
+    reach = radius + slack
+    within = {(j, k) for j, k in fresh if k in movers and np.linalg.norm(quad[j] - moved[k]) <= reach}
+    assert within and within <= mover_pairs
+    np.testing.assert_array_equal(refreshed.anchors[movers], moved[movers])
+    np.testing.assert_array_equal(np.delete(refreshed.anchors, movers, axis=0), np.delete(samples, movers, axis=0))
+    # CSR order: rows ascending, samples ascending within a row, no row empty
+    assert np.all(np.diff(refreshed.indptr) >= 1)
+    np.testing.assert_array_equal(refreshed.rows, np.repeat(np.arange(len(quad)), np.diff(refreshed.indptr)))
+    for j in range(len(quad)):
+        row = refreshed.indices[refreshed.indptr[j] : refreshed.indptr[j + 1]]
+        assert np.all(np.diff(row) > 0)
+    # every pair within the cut-off of the moved samples is there
+    cost = euclidean_cost(refreshed, moved, quad, radius)
+    dense = ((quad[:, None, :] - moved[None]) ** 2).sum(-1)
+    assert np.all(_kept(cost, dense.shape)[dense <= radius**2])
+    # many movers: a full search
+    everyone = samples + 0.05
+    full = refreshed_table(table, everyone, quad, radius, slack=slack, trees=trees)
+    assert _pair_set(full) == _pair_set(neighbour_table(everyone, quad, radius, slack=slack))
 
 
 def test_first_guess_of_the_count_follows_the_density():
