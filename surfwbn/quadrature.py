@@ -211,6 +211,11 @@ def _merge(
     return points, mass[keep], normals
 
 
+# Of the grid cells a surface crosses, the share that holds a piece's centroid (the surface
+# clips the corners of the others): 0.87-0.89 on five meshes at two sizes, PIECE_EDGE 0.85.
+_CELLS_HIT = 0.88
+
+
 def _cluster_pieces(
     centroids: np.ndarray,
     areas: np.ndarray,
@@ -218,11 +223,15 @@ def _cluster_pieces(
     m: int,
     spacing: float,
     lloyd_steps: int,
+    frame: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    # the grid is laid in the pieces' principal frame, so it turns with the surface
-    origin, axes = principal_frame(centroids, areas)
+    # the grid is laid in the pieces' principal frame (or the given one: the frame of the
+    # faces the pieces split), so it turns with the surface
+    origin, axes = frame or principal_frame(centroids, areas)
     local = (centroids - origin) @ axes.T
-    cell = spacing
+    # a surface of area A crosses A * mean(|n_x| + |n_y| + |n_z|) / c^2 cells of side c
+    crossing = float(areas @ np.abs(piece_normals @ axes.T).sum(axis=1)) / float(areas.sum())
+    cell = spacing * np.sqrt(_CELLS_HIT * crossing)
     for _ in range(3):
         cluster = _cluster_by_grid(local, piece_normals, areas, cell)
         count = int(cluster.max()) + 1
@@ -266,9 +275,9 @@ def surface_quadrature(
     -----
     Pieces are first grouped by grid cell and orientation, then regrouped by ``lloyd_steps``
     Lloyd steps in (position, spacing * normal) space, which evens out the clusters. The
-    grid cell is tuned (two secant steps) so that the count of clusters is close to ``m``;
-    a surface crosses more cells per unit area where it runs diagonally to the grid, so
-    the cell is not simply sqrt(area / m).
+    grid cell follows from the count of cells the surface crosses (more per unit area
+    where it runs diagonally to the grid, so the cell is not simply sqrt(area / m)),
+    corrected by up to two secant steps where the count of clusters is more than 5 % off ``m``.
 
     Examples
     --------
@@ -288,8 +297,10 @@ def surface_quadrature(
     if len(refined.areas) < m:
         raise ValueError(f"the refinement has {len(refined.areas)} triangles, fewer than m = {m}")
     piece_normals = surface.face_normals[refined.parent_face]
+    # the pieces' frame is their faces' (same centroid, same axes to rounding), at a tenth of the work
+    frame = principal_frame(surface.vertices[surface.faces].mean(axis=1), surface.face_areas)
     points, mass, normals = _cluster_pieces(
-        refined.centroids, refined.areas, piece_normals, m, spacing, lloyd_steps
+        refined.centroids, refined.areas, piece_normals, m, spacing, lloyd_steps, frame
     )
     masses = mass / mass.sum()
     return Quadrature(
