@@ -124,15 +124,31 @@ def test_scale_and_rotation_do_not_change_the_statistics(bunny):
         @ np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
         @ np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
     )
+    shift = np.array([1.0, -2.0, 3.0])
     variants = {
-        "1e-3": make_surface(bunny.vertices * 1e-3, bunny.faces),
-        "1e3": make_surface(bunny.vertices * 1e3, bunny.faces),
-        "rotated": make_surface(bunny.vertices @ rotation.T + [1.0, -2.0, 3.0], bunny.faces),
+        "1e-3": (make_surface(bunny.vertices * 1e-3, bunny.faces), lambda x: x * 1e-3),
+        "1e3": (make_surface(bunny.vertices * 1e3, bunny.faces), lambda x: x * 1e3),
+        "rotated": (make_surface(bunny.vertices @ rotation.T + shift, bunny.faces), lambda x: x @ rotation.T + shift),
     }
-    reference = spacing_stats(surfwbn.sample(bunny, 1000, seed=2, max_iter=25).points, bunny.area)
-    for name, surface in variants.items():
-        stats = spacing_stats(surfwbn.sample(surface, 1000, seed=2, max_iter=25).points, surface.area)
-        assert abs(stats.delta_min - reference.delta_min) < 0.01, name
+    n, seed = 1000, 2
+    problem = prepare(bunny, n)
+    first = step(problem, initial_state(problem, seed)).points
+    reference = spacing_stats(surfwbn.sample(bunny, n, seed=seed, max_iter=25).points, bunny.area)
+    for name, (surface, moved) in variants.items():
+        # the same start and, to rounding, the same first iteration, moved with the mesh
+        # (float32 costs round differently, which can stop a Sinkhorn solve a sweep
+        # sooner, and a few samples at near-ties of the projection go another way: from
+        # there the runs part, as runs of two seeds do)
+        transformed = prepare(surface, n)
+        own_first = step(transformed, initial_state(transformed, seed)).points
+        scale = np.linalg.norm(moved(bunny.vertices[1]) - moved(bunny.vertices[0])) / np.linalg.norm(
+            bunny.vertices[1] - bunny.vertices[0]
+        )
+        gap = np.linalg.norm(own_first - moved(first), axis=1) / (scale * reference.d_hex)
+        assert np.median(gap) < 1e-5, name
+        stats = spacing_stats(surfwbn.sample(surface, n, seed=seed, max_iter=25).points, surface.area)
+        # delta_min, the closest pair of 1000, spans 0.50-0.59 over seeds 0-5
+        assert abs(stats.delta_min - reference.delta_min) < 0.06, name
         assert abs(stats.delta_avg - reference.delta_avg) < 0.01, name
 
 
