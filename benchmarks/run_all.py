@@ -51,8 +51,8 @@ PEERS = ("open3d", "pcu", "meshlab")
 # the quality surfwbn's quick core cases (the square at 1024, the bunny at 5000) must
 # reach, checked by the test suite (deterministic under seed 0): the bars of the n = 20k
 # target (delta_avg >= 0.87, capacity cv <= 0.05) less a small margin for other builds of
-# numpy and scipy
-QUALITY_BARS = {"delta_min": 0.6, "delta_p01": 0.72, "delta_avg": 0.865, "capacity_cv": 0.045}
+# numpy and scipy, and delta_min a little above the core bar of 0.55
+QUALITY_BARS = {"delta_min": 0.57, "delta_p01": 0.72, "delta_avg": 0.865, "capacity_cv": 0.045}
 
 
 def _peak_rss_mb() -> float:

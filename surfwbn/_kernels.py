@@ -170,7 +170,6 @@ if AVAILABLE:
             out[place[r]] = sample[p]
             place[r] += 1
 
-
     @njit(cache=True)
     def _kept_counts(indptr, indices, moved, out):
         # pairs per row whose sample has not moved

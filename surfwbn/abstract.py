@@ -20,7 +20,7 @@ from scipy.spatial import cKDTree
 
 from ._validate import positive_float
 from .classes import point_measures
-from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
+from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, config_for, sample_surface
 from .surface import planar_rectangle
 
 #: The sampler settings of an abstraction: a plain barycentric step (θ = 0.8) and ε = 0.2.
@@ -223,6 +223,7 @@ def abstract_scatter(
     config = config or ABSTRACTION_CONFIG
     union = targets.masses.mean(axis=0)
     scale = point_effective_area(shifted.points, union) / surface.area
+    config = config_for(surface, config)
     fitted = dataclasses.replace(config, eps=config.eps * min(scale, 1.0))
     result = sample_surface(surface, list(wanted), fitted, targets=shifted, seed=seed, callback=callback)
     return Abstraction(

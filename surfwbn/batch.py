@@ -42,7 +42,7 @@ from ._validate import positive_float, positive_int
 from .analysis import spacing_stats
 from .api import sample
 from .io import load_surface, save_samples
-from .sampler import SamplerConfig
+from .sampler import SURFACE_EPS
 from .surface import Surface
 
 __all__ = [
@@ -95,7 +95,8 @@ class BatchSettings:
     seed : int
         Seed of every shape's sampler.
     eps : float
-        Entropic regularisation relative to the area per sample (see ``SamplerConfig``).
+        Entropic regularisation relative to the area per sample (see ``SamplerConfig``);
+        by default a curved surface's (``SURFACE_EPS``).
     max_iter : int
         Cap on outer iterations.
     """
@@ -104,7 +105,7 @@ class BatchSettings:
     format: str = "npz"
     normalize: str = "none"
     seed: int = 0
-    eps: float = SamplerConfig.eps
+    eps: float = SURFACE_EPS
     max_iter: int = 50
 
     def __post_init__(self) -> None:

@@ -67,6 +67,10 @@ __all__ = [
     "memory_estimate",
     "result_from_state",
     "desired_centroids",
+    "default_eps",
+    "config_for",
+    "PLANAR_EPS",
+    "SURFACE_EPS",
 ]
 
 log = logging.getLogger(__name__)
@@ -80,18 +84,28 @@ class SamplerConfig:
 
     Attributes
     ----------
-    eps : float
+    eps : float or None
         Entropic regularisation relative to the area per sample: the absolute value is
         ``eps * area / n`` (squared length), with a target density its effective area
-        1 / integral(rho^2) in place of the area. Smaller is more regular; the default
-        0.25 reproduces the paper's Table I row eps = 1/150 on the unit square.
+        1 / integral(rho^2) in place of the area. Smaller is more regular. None (the
+        default) means :func:`default_eps` of the domain: 0.25 on a planar rectangle,
+        which reproduces the paper's Table I row eps = 1/150 on the unit square, and 0.22
+        on a curved surface or a point cloud, whose quadrature is less regular than a grid
+        and blurs a little more.
     theta : float
         Step of the barycentric update (Eq. 15), in (0, 2). Values above 1 over-relax: the
         entropic barycentre lies short of where the sample must go (the blur of the plan
         pulls it back towards the sample), so a step of 1.8 reaches in 20 iterations the
         spacing statistics that 0.8 reaches in 50.
+    momentum : float
+        Share of each sample's last move added to its next one (heavy-ball momentum), in
+        [0, 1), with one class: the fixed-point iteration creeps towards its end, and 0.25
+        reaches in 16 iterations the statistics that none reaches in 20; 0.5 overshoots
+        and diverges. Several classes go without: their plans pull a sample one way and
+        then another, and momentum carries those pulls on (stippling 800 dots in four inks, the
+        closest two came out 0.004 d_hex apart with it, 0.06 without).
     max_iter : int or None
-        Cap on outer iterations; None (the default) means 20 for one class and 80 for
+        Cap on outer iterations; None (the default) means 16 for one class and 80 for
         several, whose joint fit converges more slowly.
     tol : float
         Stop when the relative change of the transport energy stays below this for three
@@ -132,8 +146,9 @@ class SamplerConfig:
         ``"auto"``, closest on meshes and MLS on point clouds.
     """
 
-    eps: float = 0.25
+    eps: float | None = None
     theta: float = 1.8
+    momentum: float = 0.25
     max_iter: int | None = None
     tol: float = 1e-4
     quad_ratio: float = 1 / 8
@@ -150,10 +165,13 @@ class SamplerConfig:
     def __post_init__(self) -> None:
         if self.metric not in METRICS:
             raise ValueError(f"metric must be one of {', '.join(METRICS)}, got {self.metric!r}")
-        positive_float(self.eps, "eps")
+        if self.eps is not None:
+            positive_float(self.eps, "eps")
         theta = float(self.theta)
         if not (np.isfinite(theta) and 0 < theta < 2):
             raise ValueError(f"theta must lie in (0, 2), got {self.theta!r}")
+        if not 0 <= float(self.momentum) < 1:
+            raise ValueError(f"momentum must lie in [0, 1), got {self.momentum!r}")
         if self.max_iter is not None:
             positive_int(self.max_iter, "max_iter")
         positive_float(self.tol, "tol")
@@ -178,7 +196,40 @@ class SamplerConfig:
         """The cap on outer iterations for ``n_classes`` classes."""
         if self.max_iter is not None:
             return int(self.max_iter)
-        return 20 if n_classes == 1 else 80
+        return 16 if n_classes == 1 else 80
+
+
+# The default eps of a planar rectangle and of a curved surface or point cloud (see
+# SamplerConfig.eps). At n = 5000 in 16 iterations, delta_avg with 0.22 / 0.25: bunny
+# 0.874 / 0.869, spot 0.881 / 0.876, cow 0.854 / 0.848 (means of two or three seeds).
+# 0.2 is more regular still (bunny 0.877) but lets samples on the two sides of spot's
+# thin parts come closer (delta_min 0.55 against 0.63).
+PLANAR_EPS = 0.25
+SURFACE_EPS = 0.22
+
+
+def default_eps(surface: Surface | PointSurface) -> float:
+    """The relative eps a domain samples with when none is given.
+
+    Parameters
+    ----------
+    surface : Surface or PointSurface
+
+    Returns
+    -------
+    float
+        ``PLANAR_EPS`` (0.25) for a planar rectangle, ``SURFACE_EPS`` (0.22) otherwise.
+    """
+    planar = isinstance(surface, Surface) and surface.planar_extent is not None
+    return PLANAR_EPS if planar else SURFACE_EPS
+
+
+def config_for(surface: Surface | PointSurface, config: SamplerConfig | None = None) -> SamplerConfig:
+    """``config`` (default settings when None) with its domain defaults filled in: eps."""
+    config = config or SamplerConfig()
+    if config.eps is None:
+        config = dataclasses.replace(config, eps=default_eps(surface))
+    return config
 
 
 @dataclass(frozen=True)
@@ -269,6 +320,9 @@ class SamplerState:
     converged : bool
         Whether the energy has stopped changing (relative change below ``tol`` for three
         iterations in a row).
+    previous_points : (N, 3) float array or None
+        Sample positions before the last iteration (its step carries momentum into the
+        next); None before the first.
     """
 
     points: np.ndarray
@@ -282,6 +336,7 @@ class SamplerState:
     marginal_error: float = float("nan")
     sinkhorn_iterations: int = 0
     converged: bool = False
+    previous_points: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -410,6 +465,7 @@ def memory_estimate(
     """
     spec = counts if isinstance(counts, ClassSpec) else class_spec(counts)
     m = quadrature_size if quadrature_size is not None else int(np.ceil(sum(spec.counts) / config.quad_ratio))
+    config = config_for(surface, config)
     pairs = neighbour_count(config.cutoff * (1 + config.neighbour_slack) * np.sqrt(config.eps), 1.0)
     return int(
         len(spec.members) * m * pairs * _BYTES_PER_PAIR
@@ -490,7 +546,7 @@ def prepare(
         has points, a point cloud has fewer than 4 N points, or closest-point projection
         or geodesic costs are asked for a point cloud.
     """
-    config = config or SamplerConfig()
+    config = config_for(surface, config)
     spec = counts if isinstance(counts, ClassSpec) else class_spec(counts)
     n = sum(spec.counts)
     is_cloud = isinstance(surface, PointSurface)
@@ -926,9 +982,10 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
     pulled = denominator > 0
     target[pulled] = numerator[pulled] / denominator[pulled, None]
     theta = config.theta
-    projection = project(
-        problem.projector, (1 - theta) * state.points + theta * target, normals=state.normals
-    )
+    proposal = (1 - theta) * state.points + theta * target
+    if config.momentum and state.previous_points is not None and problem.spec.n_classes == 1:
+        proposal += config.momentum * (state.points - state.previous_points)
+    projection = project(problem.projector, proposal, normals=state.normals)
     history = state.energy_history + (energy,)
     # the over-relaxed energy need not fall monotonically: a turning point is not a stop,
     # so the change must stay below tol for several iterations in a row
@@ -948,6 +1005,7 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
         marginal_error=worst_error,
         sinkhorn_iterations=sweeps,
         converged=converged,
+        previous_points=state.points,
     )
 
 

@@ -119,7 +119,7 @@ def test_every_good_shape_has_exactly_n_points_on_its_surface(first_batch):
             "format": "npz",
             "normalize": "none",
             "seed": 0,
-            "eps": 0.25,
+            "eps": 0.22,
             "max_iter": 15,
         }
         samples = load_samples(out / output)
@@ -180,7 +180,7 @@ def test_second_run_skips_everything(first_batch):
         (("--format", "ply"), {}, "format='npz', this run asks for format='ply'"),
         (("--seed", "3"), {}, "seed=0, this run asks for seed=3"),
         (("--normalize", "unit-sphere"), {}, "normalize='none', this run asks for normalize='unit-sphere'"),
-        (("--eps", "0.3"), {}, "eps=0.25, this run asks for eps=0.3"),
+        (("--eps", "0.3"), {}, "eps=0.22, this run asks for eps=0.3"),
     ],
 )
 def test_conflicting_settings_are_refused_naming_the_setting(first_batch, capsys, extra, options, message):

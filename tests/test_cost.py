@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from surfwbn import _kernels
 from surfwbn.cost import (
     crease_corrected_cost,
     crease_factor,
@@ -10,7 +11,6 @@ from surfwbn.cost import (
     quad_trees,
     refreshed_table,
 )
-from surfwbn import _kernels
 
 
 @pytest.fixture()
@@ -103,7 +103,8 @@ def test_a_refreshed_table_searches_again_only_the_samples_that_moved_too_far(cl
     within = {(j, k) for j, k in fresh if k in movers and np.linalg.norm(quad[j] - moved[k]) <= reach}
     assert within and within <= mover_pairs
     np.testing.assert_array_equal(refreshed.anchors[movers], moved[movers])
-    np.testing.assert_array_equal(np.delete(refreshed.anchors, movers, axis=0), np.delete(samples, movers, axis=0))
+    stayed_rows = np.setdiff1d(np.arange(len(samples)), movers)
+    np.testing.assert_array_equal(refreshed.anchors[stayed_rows], samples[stayed_rows])
     # CSR order: rows ascending, samples ascending within a row, no row empty
     assert np.all(np.diff(refreshed.indptr) >= 1)
     np.testing.assert_array_equal(refreshed.rows, np.repeat(np.arange(len(quad)), np.diff(refreshed.indptr)))

@@ -128,7 +128,10 @@ def test_scale_and_rotation_do_not_change_the_statistics(bunny):
     variants = {
         "1e-3": (make_surface(bunny.vertices * 1e-3, bunny.faces), lambda x: x * 1e-3),
         "1e3": (make_surface(bunny.vertices * 1e3, bunny.faces), lambda x: x * 1e3),
-        "rotated": (make_surface(bunny.vertices @ rotation.T + shift, bunny.faces), lambda x: x @ rotation.T + shift),
+        "rotated": (
+            make_surface(bunny.vertices @ rotation.T + shift, bunny.faces),
+            lambda x: x @ rotation.T + shift,
+        ),
     }
     n, seed = 1000, 2
     problem = prepare(bunny, n)
@@ -214,3 +217,30 @@ def test_a_request_beyond_the_memory_available_is_refused_up_front(monkeypatch):
             sampler.prepare(unit_square(), 2_000_000)
     monkeypatch.setattr(sampler, "_available_memory", lambda: need * 2)
     assert sampler.prepare(unit_square(), 1000).n == 1000
+
+
+def test_the_default_eps_follows_the_domain(bunny):
+    from surfwbn.sampler import PLANAR_EPS, SURFACE_EPS, config_for, default_eps, memory_estimate
+
+    assert default_eps(unit_square()) == PLANAR_EPS and default_eps(bunny) == SURFACE_EPS
+    assert SURFACE_EPS < PLANAR_EPS
+    assert surfwbn.sample(unit_square(), 64, seed=0, max_iter=2).config.eps == PLANAR_EPS
+    assert surfwbn.sample(bunny, 64, seed=0, max_iter=2).config.eps == SURFACE_EPS
+    # an explicit value is kept; the memory estimate counts the pairs of the eps used
+    assert config_for(bunny, SamplerConfig(eps=0.4)).eps == 0.4
+    assert memory_estimate(bunny, 5000, SamplerConfig()) == memory_estimate(
+        bunny, 5000, SamplerConfig(eps=SURFACE_EPS)
+    )
+
+
+def test_momentum_carries_the_last_move_with_one_class_only():
+    square = unit_square()
+    plain = surfwbn.sample(square, 200, seed=1, max_iter=6, momentum=0.0)
+    carried = surfwbn.sample(square, 200, seed=1, max_iter=6, momentum=0.25)
+    assert np.abs(plain.points - carried.points).max() > 1e-3
+    # several classes: no momentum, whatever the setting
+    plain = surfwbn.sample(square, [100, 100], seed=1, max_iter=6, momentum=0.0)
+    carried = surfwbn.sample(square, [100, 100], seed=1, max_iter=6, momentum=0.25)
+    np.testing.assert_array_equal(plain.points, carried.points)
+    with pytest.raises(ValueError, match="momentum must lie in"):
+        SamplerConfig(momentum=1.0)

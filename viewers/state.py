@@ -21,10 +21,12 @@ import numpy as np
 from surfwbn.analysis import captured_areas, spacing_stats
 from surfwbn.io import save_samples
 from surfwbn.sampler import (
+    SURFACE_EPS,
     SamplerConfig,
     SampleResult,
     SamplerState,
     SamplingProblem,
+    default_eps,
     initial_state,
     prepare,
     result_from_state,
@@ -78,14 +80,14 @@ class Controls:
     eps : float
         Entropic regularisation relative to the area per sample (``SamplerConfig.eps``).
     max_iter : int or None
-        Iterations a run goes to; None: the sampler's default cap (50, or 150 with several
+        Iterations a run goes to; None: the sampler's default cap (16, or 80 with several
         classes).
     seed : int
         Seed of the start (and of the Poisson-disk peer).
     """
 
     counts: tuple[int, ...]
-    eps: float = SamplerConfig.eps
+    eps: float = SURFACE_EPS
     max_iter: int | None = None
     seed: int = 0
 
@@ -236,7 +238,7 @@ def new_state(
     surface: Surface,
     counts: int | Sequence[int],
     *,
-    eps: float = SamplerConfig.eps,
+    eps: float | None = None,
     max_iter: int | None = None,
     seed: int = 0,
     display: Display | None = None,
@@ -250,7 +252,8 @@ def new_state(
     counts : int or sequence of int
         Samples per class.
     eps, max_iter, seed
-        See :class:`Controls`.
+        See :class:`Controls`; eps None is the surface's default
+        (:func:`surfwbn.sampler.default_eps`).
     display : Display, optional
         What to draw; nothing extra by default.
     source : str
@@ -266,6 +269,7 @@ def new_state(
     ValueError
         If a count is not a positive integer, or a setting is out of range.
     """
+    eps = default_eps(surface) if eps is None else eps
     controls = Controls(counts=_counts(counts), eps=eps, max_iter=max_iter, seed=seed)
     problem = prepare(surface, list(controls.counts), _config(controls))
     sampler = initial_state(problem, seed=seed)

@@ -66,10 +66,12 @@ class Progress:
             self.bar.close()
 
 
-def add_sampler_options(parser: argparse.ArgumentParser, *, default_eps: float = 0.25) -> None:
+def add_sampler_options(
+    parser: argparse.ArgumentParser, *, default_eps: str = "0.22 on a surface, 0.25 on the plane"
+) -> None:
     """The sampler settings every application command takes."""
     parser.add_argument(
-        "--eps", type=float, help=f"entropic regularisation relative to area/n (default {default_eps:g})"
+        "--eps", type=float, help=f"entropic regularisation relative to area/n (default {default_eps})"
     )
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument(

@@ -32,7 +32,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     abstract.add_argument("-o", "--output", type=Path, required=True, help="CSV file of representatives")
     abstract.add_argument("--png", type=Path, help="also write a before/after PNG")
-    add_sampler_options(abstract, default_eps=0.2)  # surfwbn.abstract.ABSTRACTION_CONFIG
+    add_sampler_options(abstract, default_eps="0.2")  # surfwbn.abstract.ABSTRACTION_CONFIG
 
 
 def run(args: argparse.Namespace) -> int:

@@ -47,7 +47,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="seconds to wait for the scheduler and a worker (default 10)",
     )
     batch.add_argument("--seed", type=int, default=0, help="random seed of every mesh (default 0)")
-    batch.add_argument("--eps", type=float, help="entropic regularisation relative to area/n (default 0.25)")
+    batch.add_argument("--eps", type=float, help="entropic regularisation relative to area/n (default 0.22)")
     batch.add_argument("--max-iter", type=int, help="cap on outer iterations (default 50)")
     batch.add_argument(
         "--retry-failed", action="store_true", help="sample again the meshes that failed before"

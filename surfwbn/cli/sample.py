@@ -88,7 +88,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     sample.add_argument(
         "-o", "--output", type=Path, required=True, help="output file: .npz, .ply, .xyz or .csv"
     )
-    sample.add_argument("--eps", type=float, help="entropic regularisation relative to area/n (default 0.25)")
+    sample.add_argument(
+        "--eps",
+        type=float,
+        help="entropic regularisation relative to area/n (default 0.22 on a surface, 0.25 on the plane)",
+    )
     sample.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sample.add_argument(
         "--max-iter", type=int, help="cap on outer iterations (default 20, or 80 with several classes)"

@@ -43,7 +43,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     view.add_argument(
         "-n", "--count", type=counts, default=[2000], help="samples, or per class: 2000,2000 (default 2000)"
     )
-    view.add_argument("--eps", type=float, default=0.25, help="entropic regularisation relative to area/n")
+    view.add_argument(
+        "--eps",
+        type=float,
+        help="entropic regularisation relative to area/n (default 0.22 on a surface, 0.25 on the plane)",
+    )
     view.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     view.add_argument(
         "--max-iter", type=int, help="iterations of a run (default 50, or 150 with several classes)"
