@@ -259,8 +259,11 @@ def _in_rows(
 
 
 # A table is searched again in full when more than this share of its samples has moved
-# beyond the slack; fewer are searched again on their own.
+# beyond the slack; fewer are searched again on their own, in a table of at least
+# _PARTIAL_MIN_PAIRS pairs: in smaller ones the merge costs what a full search does (a
+# tenth slower for classes of 512; 3 % faster at n = 5000, 4e5 pairs).
 _PARTIAL_SHARE = 0.1
+_PARTIAL_MIN_PAIRS = 300_000
 
 
 def refreshed_table(
@@ -276,9 +279,10 @@ def refreshed_table(
 
     While every sample is within the slack of its anchor the table is returned as it is.
     When a few samples have moved farther (at most a tenth of them: after the first
-    iterations, 0.1-3 % of the samples trigger each search), only their pairs are
-    searched again, at their new positions, which become their anchors, and merged row by
-    row into the others; a row left with no pair gets its nearest sample. Otherwise, or
+    iterations, 0.1-3 % of the samples trigger each search) in a table of at least
+    300,000 pairs, only their pairs are searched again, at their new positions, which
+    become their anchors, and merged row by row into the others; a row left with no pair
+    gets its nearest sample. Otherwise, or
     without a table, everything is searched (:func:`neighbour_table`).
 
     Parameters
@@ -307,7 +311,7 @@ def refreshed_table(
     count = int(np.count_nonzero(moved))
     if count == 0:
         return table
-    if count > _PARTIAL_SHARE * len(samples):
+    if count > _PARTIAL_SHARE * len(samples) or table.n_pairs < _PARTIAL_MIN_PAIRS:
         return neighbour_table(samples, quad_points, radius, slack=slack, trees=trees)
     movers = np.flatnonzero(moved).astype(table.indices.dtype)
     found_sample, found_row = _search_pairs(

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from surfwbn import _kernels
+from surfwbn import cost as cost_module
 from surfwbn.cost import (
     crease_corrected_cost,
     crease_factor,
@@ -78,6 +79,7 @@ def test_a_refreshed_table_searches_again_only_the_samples_that_moved_too_far(cl
     if compiled and not _kernels.AVAILABLE:
         pytest.skip("numba is not installed")
     monkeypatch.setattr(_kernels, "AVAILABLE", compiled and _kernels.AVAILABLE)
+    monkeypatch.setattr(cost_module, "_PARTIAL_MIN_PAIRS", 0)  # a small table, refreshed in part
     samples, quad = clouds
     radius, slack = 0.1, 0.02
     trees = quad_trees(quad, 2)
@@ -115,6 +117,12 @@ def test_a_refreshed_table_searches_again_only_the_samples_that_moved_too_far(cl
     cost = euclidean_cost(refreshed, moved, quad, radius)
     dense = ((quad[:, None, :] - moved[None]) ** 2).sum(-1)
     assert np.all(_kept(cost, dense.shape)[dense <= radius**2])
+    # below the size where a merge pays, a full search
+    monkeypatch.setattr(cost_module, "_PARTIAL_MIN_PAIRS", table.n_pairs + 1)
+    small = refreshed_table(table, moved, quad, radius, slack=slack, trees=trees)
+    np.testing.assert_array_equal(small.anchors, moved)
+    assert _pair_set(small) == fresh
+    monkeypatch.setattr(cost_module, "_PARTIAL_MIN_PAIRS", 0)
     # many movers: a full search
     everyone = samples + 0.05
     full = refreshed_table(table, everyone, quad, radius, slack=slack, trees=trees)
