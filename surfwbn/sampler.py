@@ -507,6 +507,13 @@ def _check_memory(surface: Surface, spec: ClassSpec, config: SamplerConfig, *, q
         )
 
 
+# Edge bound of the refinement whose pieces find the projection's candidate faces, in
+# sample spacings sqrt(A / n). 0.7 rather than 0.5: half the pieces, the candidate query
+# twice as fast (13 against 27 ms for 20k samples on the bunny), the same statistics on
+# bunny, spot, fandisk and cow; 0.85 misses the closest face more often on the cow.
+_PROJECTOR_PIECE = 0.7
+
+
 def prepare(
     surface: Surface,
     counts: int | Sequence[int] | ClassSpec,
@@ -567,7 +574,7 @@ def prepare(
     if is_cloud:
         projector = build_mls_projector(surface)
     else:
-        pieces = refine(surface, 0.5 * quadrature_spacing(surface.area, n))
+        pieces = refine(surface, _PROJECTOR_PIECE * quadrature_spacing(surface.area, n))
         if config.projection == "mls":
             projector = build_mls_projector(surface, pieces)
         else:
