@@ -227,7 +227,9 @@ def _search_pairs(
         pairs = tree.sparse_distance_matrix(quad_tree, search, output_type="ndarray")
         return labels[pairs["i"]], pairs["j"].astype(np.int64) + start
 
-    if len(trees) > 1 and tree.n >= 1000:  # the dual-tree search releases the GIL: one thread per slice
+    # the dual-tree search releases the GIL: one thread per slice, unless the samples are
+    # a few movers, whose search is shorter than starting the threads
+    if len(trees) > 1 and tree.n >= 1000:
         with ThreadPoolExecutor(len(trees)) as pool:
             found = list(pool.map(search_slice, trees))
     else:
@@ -282,8 +284,8 @@ def refreshed_table(
     iterations, 0.1-3 % of the samples trigger each search) in a table of at least
     300,000 pairs, only their pairs are searched again, at their new positions, which
     become their anchors, and merged row by row into the others; a row left with no pair
-    gets its nearest sample. Otherwise, or
-    without a table, everything is searched (:func:`neighbour_table`).
+    gets its nearest sample. Otherwise, or without a table, everything is searched
+    (:func:`neighbour_table`).
 
     Parameters
     ----------

@@ -297,7 +297,8 @@ def surface_quadrature(
     if len(refined.areas) < m:
         raise ValueError(f"the refinement has {len(refined.areas)} triangles, fewer than m = {m}")
     piece_normals = surface.face_normals[refined.parent_face]
-    # the pieces' frame is their faces' (same centroid, same axes to rounding), at a tenth of the work
+    # the pieces' frame is their faces' (same centroid, same axes to rounding), from the
+    # faces rather than their many pieces
     frame = principal_frame(surface.vertices[surface.faces].mean(axis=1), surface.face_areas)
     points, mass, normals = _cluster_pieces(
         refined.centroids, refined.areas, piece_normals, m, spacing, lloyd_steps, frame

@@ -99,11 +99,11 @@ class SamplerConfig:
         spacing statistics that 0.8 reaches in 50.
     momentum : float
         Share of each sample's last move added to its next one (heavy-ball momentum), in
-        [0, 1), with one class: the fixed-point iteration creeps towards its end, and 0.25
-        reaches in 16 iterations the statistics that none reaches in 20; 0.5 overshoots
-        and diverges. Several classes go without: their plans pull a sample one way and
-        then another, and momentum carries those pulls on (stippling 800 dots in four inks, the
-        closest two came out 0.004 d_hex apart with it, 0.06 without).
+        [0, 1), with one class: the fixed-point iteration creeps towards its end, and with
+        0.25 it reaches in 16 iterations the statistics a run without reaches in 20; 0.5
+        overshoots and diverges. Several classes go without: their plans pull a sample one
+        way and then another, and momentum carries those pulls on (stippling 800 dots in
+        four inks, the closest two came out 0.004 d_hex apart with it, 0.06 without).
     max_iter : int or None
         Cap on outer iterations; None (the default) means 16 for one class and 80 for
         several, whose joint fit converges more slowly.

@@ -214,5 +214,5 @@ def test_geodesic_and_euclidean_agree_on_smooth_meshes(name, request):
     assert gap <= 0.06
     if gap > 0.02:
         # spot's closest pairs sit on the two sides of its thin parts, which the crease
-        # correction only approximates: Euclidean delta_min 0.636 against 0.685 geodesic
+        # correction only approximates: Euclidean delta_min about 0.64 against 0.69 geodesic
         pytest.xfail(f"delta_min differs by {gap:.3f} between the metrics")

@@ -95,7 +95,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     sample.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sample.add_argument(
-        "--max-iter", type=int, help="cap on outer iterations (default 20, or 80 with several classes)"
+        "--max-iter", type=int, help="cap on outer iterations (default 16, or 80 with several classes)"
     )
     sample.add_argument("--quad-ratio", type=ratio, help="sampling ratio n/m, e.g. 1/8 (the default)")
     sample.add_argument(

@@ -50,7 +50,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     view.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     view.add_argument(
-        "--max-iter", type=int, help="iterations of a run (default 50, or 150 with several classes)"
+        "--max-iter", type=int, help="iterations of a run (default 16, or 80 with several classes)"
     )
     view.add_argument(
         "--screenshot", type=Path, help="sample to the end, write this .png off screen and exit (no window)"
