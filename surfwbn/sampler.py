@@ -28,6 +28,7 @@ viewer can drive it one iteration at a time; :func:`sample_surface` runs it to t
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import os
 import time
@@ -99,11 +100,14 @@ class SamplerConfig:
         spacing statistics that 0.8 reaches in 50.
     momentum : float
         Share of each sample's last move added to its next one (heavy-ball momentum), in
-        [0, 1), with one class: the fixed-point iteration creeps towards its end, and with
-        0.25 it reaches in 16 iterations the statistics a run without reaches in 20; 0.5
-        overshoots and diverges. Several classes go without: their plans pull a sample one
-        way and then another, and momentum carries those pulls on (stippling 800 dots in
-        four inks, the closest two came out 0.004 d_hex apart with it, 0.06 without).
+        [0, 1), when every class has the same target: the fixed-point iteration creeps
+        towards its end, and with 0.25 one class reaches in 16 iterations the statistics
+        a run without reaches in 20 (three classes of 512 on the square, all combined
+        classes, 80 iterations: class delta_avg 0.797 against 0.790, union 0.843 against
+        0.839); 0.5 overshoots and diverges. Classes of different targets go without:
+        their plans pull a sample one way and then another, and momentum carries those
+        pulls on (stippling 800 dots in four inks, the closest two came out 0.004 d_hex
+        apart with it, 0.06 without).
     max_iter : int or None
         Cap on outer iterations; None (the default) means 16 for one class and 80 for
         several, whose joint fit converges more slowly.
@@ -286,6 +290,12 @@ class SamplingProblem:
     def quadrature_of(self, measure: Measure) -> Quadrature:
         """The quadrature a measure lives on (its ``quad_index`` indexes it)."""
         return self.quadrature if measure.level == 0 else self.coarse_quadratures[measure.level - 1]
+
+    @functools.cached_property
+    def shared_target(self) -> bool:
+        """Whether every class has the same target measure (always, with one class)."""
+        first = self.class_masses[0]
+        return all(np.allclose(masses, first, rtol=1e-9, atol=0) for masses in self.class_masses[1:])
 
 
 @dataclass(frozen=True)
@@ -843,7 +853,7 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
     counts = problem.spec.counts
     if len(counts) == 1:
         points = stratified(class_masses[0], problem.n)
-    elif all(np.allclose(masses, class_masses[0], rtol=1e-9, atol=0) for masses in class_masses[1:]):
+    elif problem.shared_target:
         # one target for all: each class is laid into the gaps of the ones before it
         steps = problem.config.lloyd_steps
         points = _layered_start(quad_features, class_masses[0], counts, rng, parts, steps)
@@ -990,7 +1000,7 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
     target[pulled] = numerator[pulled] / denominator[pulled, None]
     theta = config.theta
     proposal = (1 - theta) * state.points + theta * target
-    if config.momentum and state.previous_points is not None and problem.spec.n_classes == 1:
+    if config.momentum and state.previous_points is not None and problem.shared_target:
         proposal += config.momentum * (state.points - state.previous_points)
     projection = project(problem.projector, proposal, normals=state.normals)
     history = state.energy_history + (energy,)

@@ -233,14 +233,18 @@ def test_the_default_eps_follows_the_domain(bunny):
     )
 
 
-def test_momentum_carries_the_last_move_with_one_class_only():
+def test_momentum_carries_the_last_move_only_when_the_classes_share_a_target():
     square = unit_square()
-    plain = surfwbn.sample(square, 200, seed=1, max_iter=6, momentum=0.0)
-    carried = surfwbn.sample(square, 200, seed=1, max_iter=6, momentum=0.25)
-    assert np.abs(plain.points - carried.points).max() > 1e-3
-    # several classes: no momentum, whatever the setting
-    plain = surfwbn.sample(square, [100, 100], seed=1, max_iter=6, momentum=0.0)
-    carried = surfwbn.sample(square, [100, 100], seed=1, max_iter=6, momentum=0.25)
-    np.testing.assert_array_equal(plain.points, carried.points)
+
+    def moved_by_momentum(counts, **options):
+        plain = surfwbn.sample(square, counts, seed=1, max_iter=6, momentum=0.0, **options)
+        carried = surfwbn.sample(square, counts, seed=1, max_iter=6, momentum=0.25, **options)
+        return float(np.abs(plain.points - carried.points).max())
+
+    assert moved_by_momentum(200) > 1e-3
+    assert moved_by_momentum([100, 100]) > 1e-3
+    # classes of different densities: no momentum, whatever the setting
+    ramps = [lambda p: 1.0 + p[:, 0], lambda p: 2.0 - p[:, 0]]
+    assert moved_by_momentum([100, 100], density=ramps) == 0.0
     with pytest.raises(ValueError, match="momentum must lie in"):
         SamplerConfig(momentum=1.0)
