@@ -12,7 +12,7 @@ that objects do not overlap for a relative radius lambda up to 0.5 (Section 4); 
 are scaled to lambda r_c with lambda = 0.5 by default.
 
 The sampler alone meets that bound on the plane; on a curved mesh a few objects of
-different classes can come closer (measured: 4 of 2200 on spot at 200/1000/1000). A short
+different classes can come closer (measured: 6 of 2200 on spot at 200/1000/1000). A short
 separation then pushes every pair of objects that overlap apart along the surface
 (:func:`separate_objects`), moving only those objects, until none overlaps.
 """

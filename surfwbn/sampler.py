@@ -103,8 +103,8 @@ class SamplerConfig:
         [0, 1), when every class has the same target: the fixed-point iteration creeps
         towards its end, and with 0.25 one class reaches in 16 iterations the statistics
         a run without reaches in 20 (three classes of 512 on the square, all combined
-        classes, 80 iterations: class delta_avg 0.797 against 0.790, union 0.843 against
-        0.839); 0.5 overshoots and diverges. Classes of different targets go without:
+        classes, 80 iterations: class delta_avg 0.799 against 0.792, union 0.845 against
+        0.840); 0.5 overshoots and diverges. Classes of different targets go without:
         their plans pull a sample one way and then another, and momentum carries those
         pulls on (stippling 800 dots in four inks, the closest two came out 0.004 d_hex
         apart with it, 0.06 without).
