@@ -73,12 +73,14 @@ class NeighbourTable:
         """Number of pairs."""
         return len(self.indices)
 
+    def moved(self, samples: np.ndarray) -> np.ndarray:
+        """(n,) bool: the samples farther than the slack from their anchors."""
+        offset = samples - self.anchors
+        return np.einsum("ij,ij->i", offset, offset) > self.slack**2
+
     def is_current(self, samples: np.ndarray) -> bool:
         """Whether the pairs still include every pair within the cut-off for ``samples``."""
-        if samples.shape != self.anchors.shape:
-            return False
-        moved = np.einsum("ij,ij->i", samples - self.anchors, samples - self.anchors)
-        return bool(moved.max() <= self.slack**2)
+        return samples.shape == self.anchors.shape and not self.moved(samples).any()
 
 
 @dataclass(frozen=True)
@@ -242,22 +244,39 @@ def _in_rows(
 ) -> tuple[np.ndarray, np.ndarray]:
     # CSR arrays of the pairs (sample, row), sorted by (row, sample), every empty row given
     # its nearest sample
-    m = len(quad_points)
-    counts = np.bincount(row, minlength=m)
-    empty = np.flatnonzero(counts == 0)
-    if len(empty):
-        _, nearest = (tree or cKDTree(samples)).query(quad_points[empty], k=1)
-        sample = np.concatenate([sample, nearest.astype(sample.dtype)])
-        row = np.concatenate([row, empty])
-        counts[empty] = 1
-    index_type = np.int32 if len(sample) < np.iinfo(np.int32).max else np.int64
-    indptr = np.concatenate([[0], np.cumsum(counts)]).astype(index_type)
+    counts = np.bincount(row, minlength=len(quad_points))
+    sample, row = _fill_empty_rows(sample, row, counts, samples, quad_points, tree)
+    indptr = _row_pointer(counts)
     # sorted by (row, sample): the same table however the search was split or ordered
     if _kernels.AVAILABLE:
         indices = _kernels.rows_in_order(row, sample, indptr, len(samples))
     else:
         indices = sample[np.lexsort((sample, row))]
     return indptr, indices
+
+
+def _fill_empty_rows(
+    sample: np.ndarray,
+    row: np.ndarray,
+    counts: np.ndarray,
+    samples: np.ndarray,
+    quad_points: np.ndarray,
+    tree: cKDTree | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    # the pairs with one more, (nearest sample, row), for every row whose count is 0;
+    # ``counts`` (pairs per row) is updated in place
+    empty = np.flatnonzero(counts == 0)
+    if len(empty) == 0:
+        return sample, row
+    _, nearest = (tree or cKDTree(samples)).query(quad_points[empty], k=1)
+    counts[empty] = 1
+    return np.concatenate([sample, nearest.astype(sample.dtype)]), np.concatenate([row, empty])
+
+
+def _row_pointer(counts: np.ndarray) -> np.ndarray:
+    # CSR row pointer of the pairs per row, int32 while the pairs fit
+    index_type = np.int32 if counts.sum() < np.iinfo(np.int32).max else np.int64
+    return np.concatenate([[0], np.cumsum(counts)]).astype(index_type)
 
 
 # A table is searched again in full when more than this share of its samples has moved
@@ -308,8 +327,7 @@ def refreshed_table(
     """
     if table is None or samples.shape != table.anchors.shape or not np.isfinite(table.search_radius):
         return neighbour_table(samples, quad_points, radius, slack=slack, trees=trees)
-    offset = samples - table.anchors
-    moved = np.einsum("ij,ij->i", offset, offset) > table.slack**2
+    moved = table.moved(samples)
     count = int(np.count_nonzero(moved))
     if count == 0:
         return table
@@ -349,20 +367,14 @@ def _merged_rows(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # the table's pairs of unmoved samples and the movers' new pairs, merged row by row in
     # one pass (no sort of the whole table); a row left empty gets its nearest sample
-    m = len(quad_points)
     kept = _kernels.kept_counts(table.indptr, table.indices, moved)
-    found_counts = np.bincount(found_row, minlength=m)
-    empty = np.flatnonzero(kept + found_counts == 0)
-    if len(empty):
-        _, nearest = cKDTree(samples).query(quad_points[empty], k=1)
-        found_sample = np.concatenate([found_sample, nearest.astype(found_sample.dtype)])
-        found_row = np.concatenate([found_row, empty])
-        found_counts[empty] = 1
+    found_counts = np.bincount(found_row, minlength=len(quad_points))
+    counts = kept + found_counts
+    found_sample, found_row = _fill_empty_rows(found_sample, found_row, counts, samples, quad_points, None)
+    found_counts = counts - kept
     order = np.lexsort((found_sample, found_row))
     found_indptr = np.concatenate([[0], np.cumsum(found_counts)])
-    counts = kept + found_counts
-    index_type = np.int32 if counts.sum() < np.iinfo(np.int32).max else np.int64
-    indptr = np.concatenate([[0], np.cumsum(counts)]).astype(index_type)
+    indptr = _row_pointer(counts)
     indices, rows = _kernels.merge_rows(
         table.indptr, table.indices, moved, found_indptr, found_sample[order], indptr
     )
