@@ -465,7 +465,11 @@ def crease_factor(cos_angle: np.ndarray, *, cap: float = 2.0) -> np.ndarray:
 
 
 def crease_corrected_cost(
-    cost: SparseCost, sample_normals: np.ndarray, quad_normals: np.ndarray
+    cost: SparseCost,
+    sample_normals: np.ndarray,
+    quad_normals: np.ndarray,
+    *,
+    exempt: np.ndarray | None = None,
 ) -> SparseCost:
     """Stretch squared chord lengths towards squared distances along the surface.
 
@@ -484,6 +488,8 @@ def crease_corrected_cost(
         Unit normals at the samples.
     quad_normals : (m, 3) float array
         Unit normals at the quadrature points.
+    exempt : (n,) bool array, optional
+        Samples whose costs stay unstretched (samples on a sharp crease itself).
 
     Returns
     -------
@@ -492,4 +498,7 @@ def crease_corrected_cost(
     cosine = _pair_dot(
         cost.table, sample_normals.astype(np.float32), quad_normals.astype(np.float32), difference=False
     )
-    return SparseCost(table=cost.table, cost=cost.cost * crease_factor(cosine), radius=cost.radius)
+    factor = crease_factor(cosine)
+    if exempt is not None and exempt.any():
+        factor[exempt[cost.table.indices]] = 1.0
+    return SparseCost(table=cost.table, cost=cost.cost * factor, radius=cost.radius)

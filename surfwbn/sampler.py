@@ -36,6 +36,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ._validate import positive_float, positive_int
 from .classes import ClassSpec, Measure, PointMeasures, build_measures, class_spec
@@ -49,6 +50,7 @@ from .cost import (
     refreshed_table,
 )
 from .density import DensityLike, density_masses
+from .features import FeatureLines, branch_counts, project_onto_lines, sharp_lines
 from .geodesic import METRICS, GeodesicTable, geodesic_cost, geodesic_table, tangent_pull
 from .pointset import PointSurface
 from .projection import MLSProjector, SurfaceProjector, build_mls_projector, build_projector, project
@@ -148,6 +150,13 @@ class SamplerConfig:
         closest point of a mesh; ``"mls"``, the MLS (APSS) projection onto a point-set
         surface (:func:`surfwbn.pointset.mls_project`), the only choice for point clouds;
         ``"auto"``, closest on meshes and MLS on point clouds.
+    feature_angle : float or None
+        Mesh edges whose faces meet at more than this angle (degrees), in branches of
+        at least six sample spacings from corner to corner, are sharp feature lines
+        (:mod:`surfwbn.features`): a sample stays at each corner and a row of samples
+        is held on the lines, so that neighbours across a crease are a full spacing
+        apart. One class of uniform density, the Euclidean metric, meshes only. None:
+        no feature lines.
     """
 
     eps: float | None = None
@@ -165,6 +174,7 @@ class SamplerConfig:
     crease_correction: bool = True
     metric: str = "euclidean"
     projection: str = "auto"
+    feature_angle: float | None = 60.0
 
     def __post_init__(self) -> None:
         if self.metric not in METRICS:
@@ -195,6 +205,10 @@ class SamplerConfig:
             raise ValueError(f"neighbour_slack must lie in [0, 2], got {self.neighbour_slack!r}")
         if self.projection not in ("auto", "closest", "mls"):
             raise ValueError(f"projection must be 'auto', 'closest' or 'mls', got {self.projection!r}")
+        if self.feature_angle is not None and not 0 < float(self.feature_angle) < 180:
+            raise ValueError(
+                f"feature_angle must lie in (0, 180) degrees or be None, got {self.feature_angle!r}"
+            )
 
     def iteration_cap(self, n_classes: int) -> int:
         """The cap on outer iterations for ``n_classes`` classes."""
@@ -268,6 +282,16 @@ class SamplingProblem:
         Per measure, the KD-trees of its quadrature points
         (:func:`~surfwbn.cost.quad_trees`), built once for the neighbour searches
         (empty: built at each search).
+    lines : FeatureLines or None
+        Sharp feature lines that hold some samples (see ``SamplerConfig.feature_angle``).
+    on_lines : (N,) bool array or None
+        The samples held on the lines between their corners; None without lines.
+    at_corners : (N,) bool array or None
+        The samples that stay at the lines' corners, the last ones, in the order of
+        ``lines.corners``; None without lines.
+    line_branch : int array or None
+        The branch of the lines (``lines.branch_pieces``) each sample of ``on_lines``
+        keeps to.
     """
 
     surface: Surface | PointSurface
@@ -281,6 +305,15 @@ class SamplingProblem:
     geodesic: GeodesicTable | None = None
     coarse_quadratures: tuple[Quadrature, ...] = ()
     quad_trees: tuple[QuadTrees, ...] = field(default=(), repr=False)
+    lines: FeatureLines | None = field(default=None, repr=False)
+    on_lines: np.ndarray | None = field(default=None, repr=False)
+    at_corners: np.ndarray | None = field(default=None, repr=False)
+    line_branch: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def held(self) -> np.ndarray | None:
+        """(N,) bool array: the samples on feature lines or at their corners (None without lines)."""
+        return None if self.lines is None else self.on_lines | self.at_corners
 
     @property
     def n(self) -> int:
@@ -358,7 +391,8 @@ class SampleResult:
     points : (N, 3) float array
         Sample positions, on the surface, class by class.
     normals : (N, 3) float array
-        Unit normal of the face under each sample (of the MLS surface with MLS projection).
+        Unit normal of the face under each sample (of the MLS surface with MLS projection;
+        on a feature line, the mean of the two faces' normals, see ``on_features``).
     face_index : (N,) int array
         Index of that face in the input mesh's face list; -1 for a point cloud.
     classes : (N,) int array
@@ -380,6 +414,10 @@ class SampleResult:
         Wall time of the run.
     area : float
         Area of the surface sampled.
+    on_features : (N,) bool array
+        Samples held on sharp feature lines or at their corners (see
+        ``SamplerConfig.feature_angle``); their normals are the mean of the faces' that
+        meet there.
     """
 
     points: np.ndarray
@@ -396,6 +434,7 @@ class SampleResult:
     eps_absolute: tuple[float, ...]
     seconds: float
     area: float
+    on_features: np.ndarray
 
     @property
     def n(self) -> int:
@@ -428,6 +467,7 @@ class SampleResult:
             quadrature_size=self.quadrature_size,
             eps_absolute=list(self.eps_absolute),
             class_radii=self.class_radii.tolist(),
+            feature_samples=int(self.on_features.sum()),
         )
         return values
 
@@ -635,6 +675,17 @@ def prepare(
     coarse: tuple[Quadrature, ...] = ()
     if targets is None and geodesic is None and spec.n_classes > 1:
         measures, coarse = _coarse_measures(surface, projector, spec, config, densities, measures, quadrature)
+    lines, on_lines, at_corners, line_branch = None, None, None, None
+    if (
+        config.feature_angle is not None
+        and not is_cloud
+        and surface.planar_extent is None
+        and geodesic is None
+        and targets is None
+        and spec.n_classes == 1
+        and np.allclose(class_masses[0], quadrature.masses, rtol=1e-9, atol=0)
+    ):
+        lines, on_lines, at_corners, line_branch = _feature_samples(surface, n, config.feature_angle)
     return SamplingProblem(
         surface=surface,
         quadrature=quadrature,
@@ -647,7 +698,40 @@ def prepare(
         coarse_quadratures=coarse,
         class_masses=tuple(class_masses),
         quad_trees=_quad_trees(measures, (quadrature, *coarse)),
+        lines=lines,
+        on_lines=on_lines,
+        at_corners=at_corners,
+        line_branch=line_branch,
     )
+
+
+# At most this share of the samples is held on feature lines and their corners.
+_FEATURE_SHARE = 0.5
+
+
+def _hex_spacing(surface: Surface, n: int) -> float:
+    # nearest-neighbour distance of n samples in a hexagonal lattice covering the surface
+    return float(np.sqrt(2.0 / np.sqrt(3.0)) * quadrature_spacing(surface.area, n))
+
+
+def _feature_samples(
+    surface: Surface, n: int, angle: float
+) -> tuple[FeatureLines | None, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    # the sharp lines, and which samples they hold: one at each corner, and on each branch
+    # between corners one per hexagonal spacing
+    spacing = _hex_spacing(surface, n)
+    lines = sharp_lines(surface, angle=angle, spacing=spacing)
+    if lines is None:
+        return None, None, None, None
+    counts = branch_counts(lines, spacing)
+    n_corner, n_line = len(lines.corners), int(counts.sum())
+    if n_corner + n_line > _FEATURE_SHARE * n:
+        return None, None, None, None
+    on_lines = np.zeros(n, dtype=bool)
+    at_corners = np.zeros(n, dtype=bool)
+    on_lines[n - n_corner - n_line : n - n_corner] = True
+    at_corners[n - n_corner :] = True
+    return lines, on_lines, at_corners, np.repeat(np.arange(lines.n_branches), counts)
 
 
 def _quad_trees(measures: Sequence[Measure], quadratures: Sequence[Quadrature]) -> tuple[QuadTrees, ...]:
@@ -851,7 +935,9 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
         return features[:, :3]
 
     counts = problem.spec.counts
-    if len(counts) == 1:
+    if problem.lines is not None:
+        points = _start_with_lines(problem, class_masses[0], rng)
+    elif len(counts) == 1:
         points = stratified(class_masses[0], problem.n)
     elif problem.shared_target:
         # one target for all: each class is laid into the gaps of the ones before it
@@ -865,7 +951,7 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
                 for count, masses in zip(problem.spec.counts, class_masses, strict=True)
             ]
         )
-    projection = project(problem.projector, points)
+    projection = _projected(problem, points)
     count = len(problem.measures)
     return SamplerState(
         points=projection.points,
@@ -875,6 +961,67 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
         neighbours=(None,) * count,
         random_key=int(rng.integers(2**62)),
     )
+
+
+def _start_with_lines(problem: SamplingProblem, masses: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    # one class with feature lines: a sample at each corner; each branch's samples
+    # stratified along it and spread by Lloyd steps in one dimension around the corners;
+    # then the others stratified over the surface outside the lines' band and spread by
+    # Lloyd steps around the held samples
+    lines, quadrature, branch = problem.lines, problem.quadrature, problem.line_branch
+    corners, midpoints, lengths = lines.corners, lines.midpoints, lines.lengths
+    line_points = np.empty((len(branch), 3))
+    for b, pieces in enumerate(lines.branch_pieces):
+        own = np.flatnonzero(branch == b)
+        line_points[own] = midpoints[
+            pieces[_stratified_start(midpoints[pieces], lengths[pieces], len(own), rng)]
+        ]
+    for _ in range(problem.config.lloyd_steps):
+        centroids = voronoi_centroids(np.vstack([line_points, corners]), midpoints, lengths)
+        line_points = project_onto_lines(lines, centroids[: len(branch)], branch).points
+    held = np.vstack([line_points, corners])
+    # the held samples' share of the area is a band of half-width sqrt(3) / 4 spacings
+    # along the lines (a hexagonal row's) and a disc at each corner: the others start
+    # outside (a band only around the held samples themselves leaves gaps between them,
+    # where free samples then stay: capacity CV 0.063 against 0.045 on fandisk)
+    spacing = _hex_spacing(problem.surface, problem.n)
+    band = project_onto_lines(lines, quadrature.points).distance < np.sqrt(3.0) / 4.0 * spacing
+    if len(corners):
+        band |= cKDTree(corners).query(quadrature.points)[0] < 0.5 * spacing
+    free = quadrature.points[
+        _stratified_start(quadrature.points, np.where(band, 0.0, masses), problem.n - len(held), rng)
+    ]
+    for _ in range(problem.config.lloyd_steps):
+        free = voronoi_centroids(np.vstack([free, held]), quadrature.points, masses)[: len(free)]
+    return np.vstack([free, held])
+
+
+@dataclass(frozen=True)
+class _Placement:
+    # where samples landed: on the surface, the held ones on the feature lines
+    points: np.ndarray
+    face_index: np.ndarray
+    normals: np.ndarray
+
+
+def _projected(problem: SamplingProblem, points: np.ndarray, normals: np.ndarray | None = None) -> _Placement:
+    # proposed positions onto the surface; samples on feature lines onto the lines, and
+    # the corner samples back to their corners
+    projection = project(problem.projector, points, normals=normals)
+    if problem.lines is None:
+        return _Placement(projection.points, projection.face_index, projection.normals)
+    lines = problem.lines
+    placed = _Placement(projection.points.copy(), projection.face_index.copy(), projection.normals.copy())
+    on_lines = problem.on_lines
+    on_line = project_onto_lines(lines, points[on_lines], problem.line_branch)
+    placed.points[on_lines] = on_line.points
+    placed.face_index[on_lines] = on_line.face_index
+    placed.normals[on_lines] = on_line.normals
+    at_corners = problem.at_corners
+    placed.points[at_corners] = lines.corners
+    placed.face_index[at_corners] = lines.corner_faces
+    placed.normals[at_corners] = lines.corner_normals
+    return placed
 
 
 # iterations in a row whose relative energy change must stay below tol for a stop
@@ -931,7 +1078,12 @@ def _measure_update(
         along = geodesic_cost(geodesic, cost, points, sample_normals, measure.quad_index)
         cost = along.cost
     elif correct_creases:
-        cost = crease_corrected_cost(cost, sample_normals, quadrature.normals[measure.quad_index])
+        # a sample on a feature line is as far from a point of either face through space as
+        # along the surface
+        exempt = None if problem.held is None else problem.held[measure.samples]
+        cost = crease_corrected_cost(
+            cost, sample_normals, quadrature.normals[measure.quad_index], exempt=exempt
+        )
     plan = sinkhorn(
         cost,
         measure.sample_masses,
@@ -1002,7 +1154,12 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
     proposal = (1 - theta) * state.points + theta * target
     if config.momentum and state.previous_points is not None and problem.shared_target:
         proposal += config.momentum * (state.points - state.previous_points)
-    projection = project(problem.projector, proposal, normals=state.normals)
+    if problem.lines is not None:
+        # samples on feature lines take the plain step: over-relaxed along a line they
+        # overtake their neighbours and land on them
+        on_lines = problem.on_lines
+        proposal[on_lines] = target[on_lines]
+    projection = _projected(problem, proposal, state.normals)
     history = state.energy_history + (energy,)
     # the over-relaxed energy need not fall monotonically: a turning point is not a stop,
     # so the change must stay below tol for several iterations in a row
@@ -1143,4 +1300,5 @@ def result_from_state(
         eps_absolute=tuple(measure.eps for measure in problem.measures),
         seconds=seconds,
         area=surface.area,
+        on_features=np.zeros(problem.n, dtype=bool) if problem.held is None else problem.held,
     )

@@ -73,6 +73,8 @@ def bad_inputs(tmp_path):
         (["--square", "-n", "100000000000"], 1, "too many samples"),
         (["--square", "-n", "10", "--png", "{tmp}/pic.jpg"], 1, "must end in .png"),
         (["--square", "{garbage}", "-n", "10"], 1, "not both"),
+        (["--square", "-n", "10", "--feature-angle", "200"], 1, "--feature-angle must lie in"),
+        (["--square", "-n", "10", "--feature-angle", "-1"], 1, "--feature-angle must lie in"),
     ],
 )
 def test_bad_input_gives_one_line_and_no_output(tmp_path, bad_inputs, capsys, args, status, message):

@@ -92,9 +92,9 @@ def test_bunny_quality_and_samples_on_the_surface(bunny):
     np.testing.assert_allclose(result.normals, face_normals)
 
 
-_STRAIGHT_LINE_GAP = pytest.mark.xfail(
-    reason="fandisk (sharp creases) and cow (tail and horns thinner than the spacing) stay below "
-    "the bar with Euclidean and with geodesic costs (README, Geodesic costs)",
+_COARSE_TIPS = pytest.mark.xfail(
+    reason="the cow's tail tip and horns, a few faces each folded within a spacing, keep close "
+    "pairs with Euclidean and with geodesic costs (README, Geodesic costs)",
     strict=False,
 )
 
@@ -102,11 +102,7 @@ _STRAIGHT_LINE_GAP = pytest.mark.xfail(
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "name",
-    [
-        "spot.obj",
-        pytest.param("fandisk.obj", marks=_STRAIGHT_LINE_GAP),
-        pytest.param("cow.obj", marks=_STRAIGHT_LINE_GAP),
-    ],
+    ["spot.obj", "fandisk.obj", pytest.param("cow.obj", marks=_COARSE_TIPS)],
 )
 def test_quality_on_other_meshes(name):
     from surfwbn.io import load_surface

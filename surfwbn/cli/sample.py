@@ -106,6 +106,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         choices=("euclidean", "geodesic"),
         help="distance of the cost: straight line (default, with the crease correction) or along the mesh",
     )
+    sample.add_argument(
+        "--feature-angle",
+        type=float,
+        help="mesh edges sharper than this many degrees hold a row of samples (default 60; 0: none)",
+    )
     sample.add_argument("--png", type=Path, help="also write a PNG picture of the samples")
     sample.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
 
@@ -141,6 +146,12 @@ def run(args: argparse.Namespace) -> int:
         )
         if value is not None
     }
+    if args.feature_angle is not None:
+        if not 0 <= args.feature_angle < 180:
+            raise ValueError(
+                f"--feature-angle must lie in [0, 180) degrees (0: none), got {args.feature_angle:g}"
+            )
+        overrides["feature_angle"] = None if args.feature_angle == 0 else args.feature_angle
     config = SamplerConfig(**overrides)
     spec = class_spec(
         args.count, combos=args.combos, weights=args.weights, random_weights=args.random_weights
