@@ -46,6 +46,12 @@ _TURN = 30.0
 # holds (fandisk, seeds 0-3: delta_min 0.53-0.65 with 0.8, 0.36-0.62 with 1.0, 0.42-0.43
 # with 0.5), the longest piece
 _MIN_BRANCH = 6.0
+# the sides of a feature: within this many spacings of an edge, every face is within
+# _SIDE_ANGLE degrees of one of the edge's two faces, along at least _FLAT_SHARE of a
+# branch's length
+_SIDE_REACH = 1.0
+_SIDE_ANGLE = 35.0
+_FLAT_SHARE = 0.5
 _CORNER_GAP = 0.8
 _CORNER_REACH = 0.8
 _PIECE = 0.25
@@ -190,7 +196,11 @@ def sharp_lines(surface: Surface, *, angle: float, spacing: float) -> FeatureLin
     vertices = surface.vertices
     length = np.linalg.norm(vertices[edges[:, 1]] - vertices[edges[:, 0]], axis=1)
     branch = _branches(edges, _corner_vertices(edges, vertices))
-    keep = np.bincount(branch, weights=length)[branch] >= _MIN_BRANCH * spacing
+    flat = _flat_sides(surface, edges, faces, spacing)
+    keep = (np.bincount(branch, weights=length)[branch] >= _MIN_BRANCH * spacing) & (
+        np.bincount(branch, weights=length * flat)[branch]
+        >= _FLAT_SHARE * np.bincount(branch, weights=length)[branch]
+    )
     if not keep.any():
         return None
     edges, faces, length, branch = edges[keep], faces[keep], length[keep], branch[keep]
@@ -236,6 +246,28 @@ def sharp_lines(surface: Surface, *, angle: float, spacing: float) -> FeatureLin
         branch_lengths=full_length,
         branch_closed=closed,
     )
+
+
+def _flat_sides(surface: Surface, edges: np.ndarray, faces: np.ndarray, spacing: float) -> np.ndarray:
+    # whether the surface on each side of each edge keeps to its face's plane within the
+    # reach of the samples next to it: every face whose centroid lies within _SIDE_REACH
+    # spacings of the edge's midpoint is within _SIDE_ANGLE of one of the two faces'
+    # normals (a crease between two smooth sides, not a fold of a thin coarse part)
+    normals = surface.face_normals
+    centroids = surface.vertices[surface.faces].mean(axis=1)
+    midpoints = surface.vertices[edges].mean(axis=1)
+    near = cKDTree(centroids).query_ball_point(midpoints, _SIDE_REACH * spacing)
+    lengths = np.fromiter((len(f) for f in near), dtype=np.int64, count=len(near))
+    owner = np.repeat(np.arange(len(edges)), lengths)
+    face = (
+        np.concatenate([np.asarray(f, dtype=np.int64) for f in near]) if len(near) else np.empty(0, np.int64)
+    )
+    closest = np.maximum(
+        np.einsum("ij,ij->i", normals[face], normals[faces[owner, 0]]),
+        np.einsum("ij,ij->i", normals[face], normals[faces[owner, 1]]),
+    )
+    off = np.bincount(owner, weights=closest < np.cos(np.radians(_SIDE_ANGLE)), minlength=len(edges))
+    return off == 0
 
 
 def _spread_corners(ids: np.ndarray, vertices: np.ndarray, gap: float) -> np.ndarray:

@@ -29,6 +29,7 @@ from .classes import class_spec
 from .projection import build_projector, project
 from .quadrature import quadrature_spacing
 from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
+from .separation import Separation, separate
 from .surface import Surface, refine
 
 __all__ = [
@@ -87,47 +88,6 @@ class Placement:
         return self.relative_radius * self.class_radii[self.classes]
 
 
-@dataclass(frozen=True)
-class Separation:
-    """Objects pushed apart until none overlaps another.
-
-    Attributes
-    ----------
-    points : (N, 3) float array
-        Positions, on the surface.
-    normals : (N, 3) float array
-    face_index : (N,) int array
-        Face under each position.
-    moved : int
-        Objects that moved.
-    overlapping_before, overlapping_after : int
-        Objects that overlap another before and after (0 after unless the step cap
-        was reached).
-    steps : int
-        Push steps taken.
-    """
-
-    points: np.ndarray
-    normals: np.ndarray
-    face_index: np.ndarray
-    moved: int
-    overlapping_before: int
-    overlapping_after: int
-    steps: int
-
-
-def _overlapping_pairs(points: np.ndarray, radii: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
-    # pairs closer than the sum of their radii, and how far each must part to clear it
-    # by the margin (so that the projection's small pull back stays clear)
-    pairs = cKDTree(points).query_pairs(2 * radii.max(), output_type="ndarray")
-    if len(pairs) == 0:
-        return pairs.reshape(0, 2), np.empty(0)
-    gap = np.linalg.norm(points[pairs[:, 0]] - points[pairs[:, 1]], axis=1)
-    need = radii[pairs[:, 0]] + radii[pairs[:, 1]]
-    bad = gap < need
-    return pairs[bad], (need * (1 + margin) - gap)[bad]
-
-
 def separate_objects(
     surface: Surface,
     points: np.ndarray,
@@ -174,47 +134,12 @@ def separate_objects(
     >>> s.overlapping_before, s.overlapping_after, bool(np.linalg.norm(s.points[0] - s.points[1]) >= 0.1)
     (2, 0, True)
     """
-    points = np.array(points, dtype=np.float64)
-    normals = np.array(normals, dtype=np.float64)
     radii = np.asarray(radii, dtype=np.float64)
     spacing = 2 * radii.min()
     projector = build_projector(surface, refine(surface, min(spacing, quadrature_spacing(surface.area, 64))))
-    pairs, deficit = _overlapping_pairs(points, radii, margin)
-    before = len(np.unique(pairs))
-    moved = np.zeros(len(points), dtype=bool)
-    face_index = project(projector, points).face_index if face_index is None else np.array(face_index)
-    steps = 0
-    while len(pairs) and steps < max_steps:
-        chord = points[pairs[:, 0]] - points[pairs[:, 1]]
-        length = np.linalg.norm(chord, axis=1, keepdims=True)
-        # coincident centres: part them along a fixed tangent direction
-        direction = np.where(length > 0, chord / np.maximum(length, np.finfo(float).tiny), 0.0)
-        push = np.zeros_like(points)
-        np.add.at(push, pairs[:, 0], 0.5 * deficit[:, None] * direction)
-        np.add.at(push, pairs[:, 1], -0.5 * deficit[:, None] * direction)
-        # in the tangent plane, so that the push runs along the surface
-        push -= np.einsum("ij,ij->i", push, normals)[:, None] * normals
-        stuck = np.linalg.norm(push, axis=1) == 0
-        involved = np.zeros(len(points), dtype=bool)
-        involved[pairs.ravel()] = True
-        if np.any(stuck & involved):
-            tangent, _ = tangent_frames(normals[stuck & involved], seed=steps)
-            push[stuck & involved] = 0.5 * spacing * tangent
-        shift = np.flatnonzero(involved)
-        landed = project(projector, points[shift] + push[shift])
-        points[shift], normals[shift], face_index[shift] = landed.points, landed.normals, landed.face_index
-        moved[shift] = True
-        steps += 1
-        pairs, deficit = _overlapping_pairs(points, radii, margin)
-    return Separation(
-        points=points,
-        normals=normals,
-        face_index=face_index,
-        moved=int(moved.sum()),
-        overlapping_before=before,
-        overlapping_after=len(np.unique(pairs)),
-        steps=steps,
-    )
+    points = np.asarray(points, dtype=np.float64)
+    face_index = project(projector, points).face_index if face_index is None else np.asarray(face_index)
+    return separate(projector, points, normals, face_index, radii, max_steps=max_steps, margin=margin)
 
 
 def tangent_frames(normals: np.ndarray, seed: SeedLike = None) -> tuple[np.ndarray, np.ndarray]:

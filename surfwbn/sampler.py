@@ -55,6 +55,7 @@ from .geodesic import METRICS, GeodesicTable, geodesic_cost, geodesic_table, tan
 from .pointset import PointSurface
 from .projection import MLSProjector, SurfaceProjector, build_mls_projector, build_projector, project
 from .quadrature import Quadrature, quadrature_spacing, surface_quadrature, voronoi_centroids
+from .separation import close_pairs, separate
 from .surface import Surface, principal_frame, refine
 from .transport import sinkhorn
 
@@ -157,6 +158,12 @@ class SamplerConfig:
         is held on the lines, so that neighbours across a crease are a full spacing
         apart. One class of uniform density, the Euclidean metric, meshes only. None:
         no feature lines.
+    min_distance : float or None
+        After the last iteration, pairs of samples closer than this many hexagonal
+        spacings sqrt(2 A / (sqrt(3) N)) are pushed apart along the surface
+        (:func:`surfwbn.separation.separate`); samples on feature lines stay. Uniform
+        targets only (one class or several of one target). None: the transport's own
+        spacing (as in Table I, whose clumping at large eps this would hide).
     """
 
     eps: float | None = None
@@ -175,6 +182,7 @@ class SamplerConfig:
     metric: str = "euclidean"
     projection: str = "auto"
     feature_angle: float | None = 60.0
+    min_distance: float | None = 0.7
 
     def __post_init__(self) -> None:
         if self.metric not in METRICS:
@@ -205,6 +213,10 @@ class SamplerConfig:
             raise ValueError(f"neighbour_slack must lie in [0, 2], got {self.neighbour_slack!r}")
         if self.projection not in ("auto", "closest", "mls"):
             raise ValueError(f"projection must be 'auto', 'closest' or 'mls', got {self.projection!r}")
+        if self.min_distance is not None and not 0 < float(self.min_distance) < 1:
+            raise ValueError(
+                f"min_distance must lie in (0, 1) spacings or be None, got {self.min_distance!r}"
+            )
         if self.feature_angle is not None and not 0 < float(self.feature_angle) < 180:
             raise ValueError(
                 f"feature_angle must lie in (0, 180) degrees or be None, got {self.feature_angle!r}"
@@ -418,6 +430,8 @@ class SampleResult:
         Samples held on sharp feature lines or at their corners (see
         ``SamplerConfig.feature_angle``); their normals are the mean of the faces' that
         meet there.
+    separated : int
+        Samples pushed apart after the last iteration (see ``SamplerConfig.min_distance``).
     """
 
     points: np.ndarray
@@ -435,6 +449,7 @@ class SampleResult:
     seconds: float
     area: float
     on_features: np.ndarray
+    separated: int = 0
 
     @property
     def n(self) -> int:
@@ -468,6 +483,7 @@ class SampleResult:
             eps_absolute=list(self.eps_absolute),
             class_radii=self.class_radii.tolist(),
             feature_samples=int(self.on_features.sum()),
+            separated=self.separated,
         )
         return values
 
@@ -1258,13 +1274,58 @@ def sample_surface(
         )
         if callback is not None:
             callback(state)
+    state, separated = separate_close_pairs(problem, state)
     return result_from_state(
-        problem, state, seed=seed if isinstance(seed, int) else None, seconds=time.perf_counter() - start
+        problem,
+        state,
+        seed=seed if isinstance(seed, int) else None,
+        seconds=time.perf_counter() - start,
+        separated=separated,
     )
 
 
+def separate_close_pairs(problem: SamplingProblem, state: SamplerState) -> tuple[SamplerState, int]:
+    """Push samples closer than ``config.min_distance`` spacings apart along the surface.
+
+    Parameters
+    ----------
+    problem : SamplingProblem
+    state : SamplerState
+
+    Returns
+    -------
+    state : SamplerState
+        The state with the pushed samples moved (the input is not modified); the same
+        state when nothing applies (no bound, targets that are not uniform, no close pair).
+    moved : int
+        Samples that moved.
+    """
+    bound = problem.config.min_distance
+    uniform = problem.shared_target and np.allclose(
+        problem.class_masses[0], problem.quadrature.masses, rtol=1e-9, atol=0
+    )
+    if bound is None or not uniform:
+        return state, 0
+    radius = 0.5 * bound * _hex_spacing(problem.surface, problem.n)
+    radii = np.full(problem.n, radius)
+    if len(close_pairs(state.points, radii, fixed=problem.held)[0]) == 0:
+        return state, 0
+    separation = separate(
+        problem.projector, state.points, state.normals, state.face_index, radii, fixed=problem.held
+    )
+    moved = dataclasses.replace(
+        state, points=separation.points, normals=separation.normals, face_index=separation.face_index
+    )
+    return moved, separation.moved
+
+
 def result_from_state(
-    problem: SamplingProblem, state: SamplerState, *, seed: int | None = None, seconds: float = float("nan")
+    problem: SamplingProblem,
+    state: SamplerState,
+    *,
+    seed: int | None = None,
+    seconds: float = float("nan"),
+    separated: int = 0,
 ) -> SampleResult:
     """The samples of a sampler state as a :class:`SampleResult` (e.g. a viewer's current samples).
 
@@ -1276,6 +1337,8 @@ def result_from_state(
         The integer seed the run started from, recorded in the result's settings.
     seconds : float
         Wall time spent, for the record.
+    separated : int
+        Samples pushed apart after the last iteration, for the record.
 
     Returns
     -------
@@ -1301,4 +1364,5 @@ def result_from_state(
         seconds=seconds,
         area=surface.area,
         on_features=np.zeros(problem.n, dtype=bool) if problem.held is None else problem.held,
+        separated=separated,
     )

@@ -36,8 +36,12 @@ def test_sample_bundled_mesh_quietly(tmp_path, capsys):
 def test_settings_reach_the_sampler(tmp_path):
     out = tmp_path / "pts.npz"
     args = ["sample", "--square", "-n", "100", "-o", str(out), "-q", "--eps", "0.4", "--quad-ratio", "1/16"]
-    assert main(args + ["--max-iter", "3", "--theta", "0.5"]) == 0
+    assert (
+        main(args + ["--max-iter", "3", "--theta", "0.5", "--min-distance", "0", "--feature-angle", "45"])
+        == 0
+    )
     settings = load_samples(out).settings
+    assert settings["min_distance"] is None and settings["separated"] == 0 and settings["feature_angle"] == 45
     assert settings["eps"] == 0.4 and settings["quad_ratio"] == 1 / 16
     assert settings["max_iter"] == 3 and settings["theta"] == 0.5 and settings["iterations"] == 3
 
@@ -75,6 +79,7 @@ def bad_inputs(tmp_path):
         (["--square", "{garbage}", "-n", "10"], 1, "not both"),
         (["--square", "-n", "10", "--feature-angle", "200"], 1, "--feature-angle must lie in"),
         (["--square", "-n", "10", "--feature-angle", "-1"], 1, "--feature-angle must lie in"),
+        (["--square", "-n", "10", "--min-distance", "1.2"], 1, "--min-distance must lie in"),
     ],
 )
 def test_bad_input_gives_one_line_and_no_output(tmp_path, bad_inputs, capsys, args, status, message):

@@ -97,7 +97,7 @@ def test_samples_on_two_close_components_stay_apart():
         stats = spacing_stats(points, area, mask=inner)
         assert stats.delta_min >= 0.7, stats
     # Euclidean costs let the two squares repel each other through the gap
-    euclidean = surfwbn.sample(surface, n, seed=0, crease_correction=False)
+    euclidean = surfwbn.sample(surface, n, seed=0, crease_correction=False, min_distance=None)
     upper = euclidean.points[:, 2] > gap / 2
     points = euclidean.points[upper]
     assert spacing_stats(points, 0.5).delta_min < 0.5

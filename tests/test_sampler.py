@@ -5,7 +5,7 @@ import pytest
 
 import surfwbn
 from surfwbn.analysis import bond_orientational_order, interior_mask_square, spacing_stats
-from surfwbn.sampler import SamplerConfig, initial_state, prepare, step
+from surfwbn.sampler import SamplerConfig, initial_state, prepare, separate_close_pairs, step
 from surfwbn.surface import make_surface, unit_square
 
 from .conftest import dense_capacity, distance_to_mesh, shared_mesh
@@ -40,7 +40,7 @@ def test_eps_controls_regularity_as_in_table_one():
     # Table I: smaller eps -> more regular; large eps -> clumping
     averages = []
     for eps in (0.15, 0.3, 1.5):
-        result = surfwbn.sample(unit_square(), 400, seed=1, eps=eps)
+        result = surfwbn.sample(unit_square(), 400, seed=1, eps=eps, config=SamplerConfig(min_distance=None))
         averages.append(spacing_stats(result.points, 1.0, mask=interior_mask_square(result.points)).delta_avg)
     assert averages[0] > averages[1] > averages[2]
     assert averages[2] < 0.75
@@ -60,8 +60,11 @@ def test_step_api_drives_the_same_loop_as_sample():
     state = initial_state(problem, 3)
     for _ in range(6):
         state = step(problem, state)
+    # and the run ends with the close pairs pushed apart
+    state, moved = separate_close_pairs(problem, state)
     result = surfwbn.sample(unit_square(), 150, config=config, seed=3)
     np.testing.assert_array_equal(state.points, result.points)
+    assert result.separated == moved == result.settings()["separated"]
     assert state.iteration == result.iterations == 6
     assert len(result.energy_history) == 6
 
@@ -86,6 +89,8 @@ def test_bunny_quality_and_samples_on_the_surface(bunny):
     result = surfwbn.sample(bunny, 5000, seed=0)
     assert result.points.shape == (5000, 3)
     _assert_surface_quality(bunny, result)
+    # the closest pairs pushed apart to the bound (Open3D's Poisson-disk samples: 0.69)
+    assert spacing_stats(result.points, bunny.area).delta_min >= 0.7 and 0 < result.separated < 50
     # normals are unit normals of the faces the samples lie on
     np.testing.assert_allclose(np.linalg.norm(result.normals, axis=1), 1.0)
     face_normals = bunny.face_normals[np.searchsorted(bunny.source_face, result.face_index)]

@@ -30,6 +30,7 @@ from surfwbn.sampler import (
     initial_state,
     prepare,
     result_from_state,
+    separate_close_pairs,
     step,
 )
 from surfwbn.surface import RefinedSurface, Surface, refine
@@ -361,8 +362,14 @@ def tick(state: ViewerState) -> ViewerState:
         state = press_step(state)
     if finished(state):
         why = "converged" if state.sampler.converged else "iteration cap"
+        # the run's end, as in surfwbn.sample: close pairs pushed apart
+        sampler, moved = separate_close_pairs(state.problem, state.sampler)
+        pushed = f", {moved} samples pushed apart" if moved else ""
         state = dataclasses.replace(
-            state, running=False, message=f"done: {state.iteration} iterations ({why})"
+            state,
+            sampler=sampler,
+            running=False,
+            message=f"done: {state.iteration} iterations ({why}){pushed}",
         )
     return state
 

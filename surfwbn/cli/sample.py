@@ -111,6 +111,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         type=float,
         help="mesh edges sharper than this many degrees hold a row of samples (default 60; 0: none)",
     )
+    sample.add_argument(
+        "--min-distance",
+        type=float,
+        help="push pairs closer than this many hexagonal spacings apart at the end (default 0.7; 0: none)",
+    )
     sample.add_argument("--png", type=Path, help="also write a PNG picture of the samples")
     sample.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
 
@@ -152,6 +157,12 @@ def run(args: argparse.Namespace) -> int:
                 f"--feature-angle must lie in [0, 180) degrees (0: none), got {args.feature_angle:g}"
             )
         overrides["feature_angle"] = None if args.feature_angle == 0 else args.feature_angle
+    if args.min_distance is not None:
+        if not 0 <= args.min_distance < 1:
+            raise ValueError(
+                f"--min-distance must lie in [0, 1) spacings (0: none), got {args.min_distance:g}"
+            )
+        overrides["min_distance"] = None if args.min_distance == 0 else args.min_distance
     config = SamplerConfig(**overrides)
     spec = class_spec(
         args.count, combos=args.combos, weights=args.weights, random_weights=args.random_weights

@@ -1,0 +1,71 @@
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+import surfwbn
+from surfwbn.analysis import spacing_stats
+from surfwbn.projection import build_projector
+from surfwbn.sampler import SamplerConfig
+from surfwbn.separation import close_pairs, separate
+from surfwbn.surface import refine, unit_square
+
+
+@pytest.fixture(scope="module")
+def square_projector():
+    square = unit_square()
+    return build_projector(square, refine(square, 0.1))
+
+
+def test_close_pairs_and_their_deficits():
+    points = np.array([[0.0, 0, 0], [0.05, 0, 0], [0.5, 0, 0], [0.58, 0, 0]])
+    pairs, deficit = close_pairs(points, np.full(4, 0.05))
+    np.testing.assert_array_equal(pairs, [[0, 1], [2, 3]])
+    np.testing.assert_allclose(deficit, [0.05, 0.02])
+    # pairs of two fixed points are left out
+    pairs, _ = close_pairs(points, np.full(4, 0.05), fixed=np.array([True, True, False, False]))
+    np.testing.assert_array_equal(pairs, [[2, 3]])
+
+
+def test_fixed_points_stay_and_their_partners_move_the_whole_way(square_projector):
+    points = np.array([[0.5, 0.5, 0], [0.52, 0.5, 0], [0.2, 0.2, 0], [0.2, 0.2, 0], [0.8, 0.8, 0]])
+    normals = np.tile([0.0, 0.0, 1.0], (5, 1))
+    fixed = np.array([True, False, False, False, False])
+    done = separate(square_projector, points, normals, np.zeros(5, int), np.full(5, 0.05), fixed=fixed)
+    np.testing.assert_array_equal(done.points[0], points[0])
+    # the partner moved away along the chord, to the sum of the radii and the margin
+    assert done.points[1, 0] >= 0.6 and abs(done.points[1, 1] - 0.5) < 1e-12
+    # the coincident pair parted, the lone point stayed
+    assert np.linalg.norm(done.points[2] - done.points[3]) >= 0.1
+    np.testing.assert_array_equal(done.points[4], points[4])
+    assert done.overlapping_after == 0 and done.moved == 3
+    assert np.all(done.points[:, 2] == 0)
+
+
+def test_runs_end_with_no_pair_closer_than_the_bound():
+    # a small run leaves close pairs; the separation removes them, moving only a few
+    n = 300
+    plain = surfwbn.sample(unit_square(), n, seed=2, max_iter=4, config=SamplerConfig(min_distance=None))
+    result = surfwbn.sample(unit_square(), n, seed=2, max_iter=4)
+    d_hex = spacing_stats(plain.points, 1.0).d_hex
+    gap = cKDTree(plain.points).query(plain.points, k=2)[0][:, 1]
+    assert gap.min() < 0.7 * d_hex
+    assert spacing_stats(result.points, 1.0).delta_min >= 0.7
+    moved = np.any(result.points != plain.points, axis=1)
+    assert moved.sum() == result.separated
+    assert 0 < result.separated <= 4 * np.sum(gap < 0.7 * d_hex)
+    # a bound of 0.6 moves fewer
+    lower = surfwbn.sample(unit_square(), n, seed=2, max_iter=4, config=SamplerConfig(min_distance=0.6))
+    assert lower.separated < result.separated
+
+
+def test_no_separation_for_adaptive_densities():
+    # a global bound does not fit a density that varies: those runs stay as they are
+    result = surfwbn.sample(unit_square(), 300, seed=0, max_iter=4, density=lambda x: 1 + 8 * x[:, 0])
+    assert result.separated == 0
+    assert spacing_stats(result.points, 1.0).delta_min < 0.7
+
+
+@pytest.mark.parametrize("bound", [0, 1, -0.5, 1.5])
+def test_bad_bounds(bound):
+    with pytest.raises(ValueError, match="min_distance"):
+        SamplerConfig(min_distance=bound)
