@@ -531,6 +531,43 @@ def sample_anchors(table: GeodesicTable, samples: np.ndarray, sample_normals: np
     return SampleAnchors(index=index, distance=distance, valid=valid, primary=primary)
 
 
+def pairs_apart(
+    table: GeodesicTable,
+    samples: np.ndarray,
+    sample_normals: np.ndarray,
+    pairs: np.ndarray,
+    *,
+    below_cosine: float = 1.0,
+) -> np.ndarray:
+    """Which sample pairs are farther apart along the surface than through space.
+
+    A pair is apart where its samples' anchors (:func:`sample_anchors`) lie on different
+    connected parts, or are a pair of the table (their distance along the surface exceeds
+    ``kappa`` times the chord: across a gap, a fold or a sharp crease) and the cosine of
+    the samples' normals is below ``below_cosine``.
+
+    Parameters
+    ----------
+    table : GeodesicTable
+    samples : (n, 3) float array
+    sample_normals : (n, 3) float array
+    pairs : (p, 2) int array
+        Sample indices.
+    below_cosine : float
+        E.g. -0.9 for the two sides of a thin gap only (normals facing away), not pairs
+        across a crease.
+
+    Returns
+    -------
+    (p,) bool array
+    """
+    anchor = sample_anchors(table, samples, sample_normals).primary
+    a, b = anchor[pairs[:, 0]], anchor[pairs[:, 1]]
+    listed, _ = table.lookup(a, b)
+    cosine = np.einsum("ij,ij->i", sample_normals[pairs[:, 0]], sample_normals[pairs[:, 1]])
+    return (listed & (cosine < below_cosine)) | (table.component[a] != table.component[b])
+
+
 @dataclass(frozen=True)
 class GeodesicCost:
     """Costs along the surface and which pairs they stretched.

@@ -51,7 +51,7 @@ from .cost import (
 )
 from .density import DensityLike, density_masses
 from .features import FeatureLines, branch_counts, project_onto_lines, sharp_lines
-from .geodesic import METRICS, GeodesicTable, geodesic_cost, geodesic_table, tangent_pull
+from .geodesic import METRICS, GeodesicTable, geodesic_cost, geodesic_table, pairs_apart, tangent_pull
 from .pointset import PointSurface
 from .projection import MLSProjector, SurfaceProjector, build_mls_projector, build_projector, project
 from .quadrature import Quadrature, quadrature_spacing, surface_quadrature, voronoi_centroids
@@ -161,9 +161,12 @@ class SamplerConfig:
     min_distance : float or None
         After the last iteration, pairs of samples closer than this many hexagonal
         spacings sqrt(2 A / (sqrt(3) N)) are pushed apart along the surface
-        (:func:`surfwbn.separation.separate`); samples on feature lines stay. Uniform
-        targets only (one class or several of one target). None: the transport's own
-        spacing (as in Table I, whose clumping at large eps this would hide).
+        (:func:`surfwbn.separation.separate`); samples on feature lines stay, and with
+        the geodesic metric pairs on the two sides of a thin gap or on separate parts
+        too.
+        Uniform targets only (one class or several of one target). None: the
+        transport's own spacing (as in Table I, whose clumping at large eps this would
+        hide).
     """
 
     eps: float | None = None
@@ -1284,6 +1287,10 @@ def sample_surface(
     )
 
 
+# normals facing away more than this: the two sides of a thin gap
+_GAP_COSINE = -0.9
+
+
 def separate_close_pairs(problem: SamplingProblem, state: SamplerState) -> tuple[SamplerState, int]:
     """Push samples closer than ``config.min_distance`` spacings apart along the surface.
 
@@ -1308,10 +1315,26 @@ def separate_close_pairs(problem: SamplingProblem, state: SamplerState) -> tuple
         return state, 0
     radius = 0.5 * bound * _hex_spacing(problem.surface, problem.n)
     radii = np.full(problem.n, radius)
-    if len(close_pairs(state.points, radii, fixed=problem.held)[0]) == 0:
+    # with geodesic costs, the two sides of a thin gap (far apart along the surface,
+    # normals facing away) and separate parts keep their pairs; pairs across a crease or
+    # a rounded rim are pushed apart as with Euclidean costs
+    apart = None
+    if problem.geodesic is not None:
+        table = problem.geodesic
+
+        def apart(points: np.ndarray, normals: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+            return pairs_apart(table, points, normals, pairs, below_cosine=_GAP_COSINE)
+
+    if len(close_pairs(state.points, radii, fixed=problem.held, apart=apart, normals=state.normals)[0]) == 0:
         return state, 0
     separation = separate(
-        problem.projector, state.points, state.normals, state.face_index, radii, fixed=problem.held
+        problem.projector,
+        state.points,
+        state.normals,
+        state.face_index,
+        radii,
+        fixed=problem.held,
+        apart=apart,
     )
     moved = dataclasses.replace(
         state, points=separation.points, normals=separation.normals, face_index=separation.face_index

@@ -12,6 +12,7 @@ Object placement uses the same pushes to keep objects from overlapping.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +20,7 @@ from scipy.spatial import cKDTree
 
 from .projection import MLSProjector, SurfaceProjector, project
 
-__all__ = ["Separation", "close_pairs", "separate"]
+__all__ = ["PairFilter", "Separation", "close_pairs", "separate"]
 
 
 @dataclass(frozen=True)
@@ -51,8 +52,18 @@ class Separation:
     steps: int
 
 
+#: ``apart(points, normals, pairs) -> (p,) bool``: the pairs (of a (p, 2) index array) to
+#: leave as they are, such as those that are far apart along the surface
+PairFilter = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
 def close_pairs(
-    points: np.ndarray, radii: np.ndarray, margin: float = 0.0, fixed: np.ndarray | None = None
+    points: np.ndarray,
+    radii: np.ndarray,
+    margin: float = 0.0,
+    fixed: np.ndarray | None = None,
+    apart: PairFilter | None = None,
+    normals: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Pairs closer than the sum of their radii, and how far each must part.
 
@@ -66,6 +77,10 @@ def close_pairs(
         the projection's small pull back stays clear).
     fixed : (N,) bool array, optional
         Points that may not move: pairs of two of them are left out.
+    apart : callable, optional
+        ``apart(points, normals, pairs)``: True for the pairs to leave out.
+    normals : (N, 3) float array, optional
+        Unit normals, for ``apart``.
 
     Returns
     -------
@@ -76,6 +91,8 @@ def close_pairs(
     pairs = cKDTree(points).query_pairs(2 * radii.max(), output_type="ndarray")
     if len(pairs) and fixed is not None:
         pairs = pairs[~(fixed[pairs[:, 0]] & fixed[pairs[:, 1]])]
+    if len(pairs) and apart is not None:
+        pairs = pairs[~apart(points, normals, pairs)]
     if len(pairs) == 0:
         return pairs.reshape(0, 2), np.empty(0)
     gap = np.linalg.norm(points[pairs[:, 0]] - points[pairs[:, 1]], axis=1)
@@ -100,6 +117,7 @@ def separate(
     radii: np.ndarray,
     *,
     fixed: np.ndarray | None = None,
+    apart: PairFilter | None = None,
     max_steps: int = 100,
     margin: float = 0.01,
 ) -> Separation:
@@ -124,6 +142,9 @@ def separate(
         Radius of each point (length units).
     fixed : (N,) bool array, optional
         Points that may not move.
+    apart : callable, optional
+        ``apart(points, normals, pairs)``: True for the pairs to leave as they are (with geodesic
+        costs, pairs close through space but far apart along the surface).
     max_steps : int
         Cap on push steps.
     margin : float
@@ -138,7 +159,7 @@ def separate(
     face_index = np.array(face_index)
     radii = np.asarray(radii, dtype=np.float64)
     fixed = np.zeros(len(points), dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
-    pairs, deficit = close_pairs(points, radii, margin, fixed)
+    pairs, deficit = close_pairs(points, radii, margin, fixed, apart, normals)
     before = len(np.unique(pairs))
     moved = np.zeros(len(points), dtype=bool)
     steps = 0
@@ -146,10 +167,12 @@ def separate(
         first, second = pairs[:, 0], pairs[:, 1]
         chord = points[first] - points[second]
         length = np.linalg.norm(chord, axis=1, keepdims=True)
-        # coincident points part along some tangent direction, one each way
-        direction = np.where(
-            length > 0, chord / np.maximum(length, np.finfo(float).tiny), _some_tangent(normals[first])
-        )
+        direction = chord / np.maximum(length, np.finfo(float).tiny)
+        # coincident points, or points one above the other across a thin gap (their chord
+        # along the normal), part along some tangent direction, one each way
+        along = direction - np.einsum("ij,ij->i", direction, normals[first])[:, None] * normals[first]
+        upright = np.linalg.norm(along, axis=1) < 1e-6
+        direction[upright] = _some_tangent(normals[first][upright])
         # each side's share of the parting: half, all of it when the other is fixed
         share_first = np.where(fixed[first], 0.0, np.where(fixed[second], 1.0, 0.5))
         share_second = np.where(fixed[second], 0.0, 1.0 - share_first)
@@ -166,7 +189,7 @@ def separate(
         points[shift], normals[shift], face_index[shift] = landed.points, landed.normals, landed.face_index
         moved[shift] = True
         steps += 1
-        pairs, deficit = close_pairs(points, radii, margin, fixed)
+        pairs, deficit = close_pairs(points, radii, margin, fixed, apart, normals)
     return Separation(
         points=points,
         normals=normals,

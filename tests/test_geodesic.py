@@ -88,6 +88,8 @@ def test_samples_on_two_close_components_stay_apart():
     result = surfwbn.sample(surface, n, seed=0, metric="geodesic")
     upper = result.points[:, 2] > gap / 2
     assert abs(upper.sum() - n / 3) <= 2
+    # nor does the final separation push samples of one square away from the other's
+    assert spacing_stats(result.points, 1.5).delta_min < 0.5
     for part, area in ((upper, 0.5), (~upper, 1.0)):
         points = result.points[part]
         d_hex = hex_spacing(area, len(points))
@@ -172,8 +174,10 @@ def test_two_sides_closer_than_the_spacing_are_blue_noise_each(shape):
     assert gap < 0.5 * hex_spacing(surface.area, n)
     runs = {
         "geodesic": surfwbn.sample(surface, n, seed=0, metric="geodesic"),
-        "euclidean": surfwbn.sample(surface, n, seed=0),
-        "straight": surfwbn.sample(surface, n, seed=0, crease_correction=False),
+        # the transport's own spacing: the final separation would push the two sides
+        # apart through the gap, which is what these runs show the costs doing
+        "euclidean": surfwbn.sample(surface, n, seed=0, min_distance=None),
+        "straight": surfwbn.sample(surface, n, seed=0, crease_correction=False, min_distance=None),
     }
     stats = {}
     for name, result in runs.items():
@@ -208,11 +212,7 @@ def test_geodesic_and_euclidean_agree_on_smooth_meshes(name, request):
             for seed in (0, 1, 2)
         ]
         means[metric] = {field: np.mean([getattr(run, field) for run in runs]) for field in fields}
-    for field in fields[1:]:
+    # delta_min too: the closest pairs (on the two sides of spot's thin parts, which the
+    # crease correction only approximates) are pushed apart at the end under both metrics
+    for field in fields:
         assert abs(means["geodesic"][field] - means["euclidean"][field]) <= 0.02, field
-    gap = abs(means["geodesic"]["delta_min"] - means["euclidean"]["delta_min"])
-    assert gap <= 0.06
-    if gap > 0.02:
-        # spot's closest pairs sit on the two sides of its thin parts, which the crease
-        # correction only approximates: Euclidean delta_min about 0.64 against 0.69 geodesic
-        pytest.xfail(f"delta_min differs by {gap:.3f} between the metrics")

@@ -1,13 +1,14 @@
 import numpy as np
 import pytest
+import trimesh
 from scipy.spatial import cKDTree
 
 import surfwbn
 from surfwbn.analysis import spacing_stats
-from surfwbn.projection import build_projector
+from surfwbn.projection import build_projector, project
 from surfwbn.sampler import SamplerConfig
 from surfwbn.separation import close_pairs, separate
-from surfwbn.surface import refine, unit_square
+from surfwbn.surface import make_surface, refine, unit_square
 
 
 @pytest.fixture(scope="module")
@@ -69,3 +70,24 @@ def test_no_separation_for_adaptive_densities():
 def test_bad_bounds(bound):
     with pytest.raises(ValueError, match="min_distance"):
         SamplerConfig(min_distance=bound)
+
+
+def test_pairs_across_a_thin_gap_stay_when_asked_and_part_otherwise():
+    # a slab 0.02 thick: a point on the top face and one under it on the bottom face are
+    # 0.02 apart through the gap, far apart along the surface
+    slab = trimesh.creation.box((1.0, 1.0, 0.02)).subdivide().subdivide()
+    surface = make_surface(slab.vertices, slab.faces)
+    projector = build_projector(surface, refine(surface, 0.05))
+    points = np.array([[0.1, 0.1, 0.01], [0.1, 0.1, -0.01], [-0.2, 0.0, 0.01], [-0.18, 0.0, 0.01]])
+    normals = np.array([[0, 0, 1.0], [0, 0, -1.0], [0, 0, 1.0], [0, 0, 1.0]])
+    faces = project(projector, points).face_index
+    radii = np.full(4, 0.05)
+
+    def across(points, normals, pairs):
+        return np.einsum("ij,ij->i", normals[pairs[:, 0]], normals[pairs[:, 1]]) < 0
+
+    kept = separate(projector, points, normals, faces, radii, apart=across)
+    np.testing.assert_array_equal(kept.points[:2], points[:2])
+    assert np.linalg.norm(kept.points[2] - kept.points[3]) >= 0.1
+    pushed = separate(projector, points, normals, faces, radii)
+    assert np.linalg.norm(pushed.points[0] - pushed.points[1]) >= 0.1
