@@ -40,6 +40,7 @@ __all__ = [
     "rows_in_order",
     "kept_counts",
     "merge_rows",
+    "beyond_half_gap",
 ]
 
 
@@ -169,6 +170,18 @@ if AVAILABLE:
             r = row[p]
             out[place[r]] = sample[p]
             place[r] += 1
+
+    @njit(parallel=True, cache=True)
+    def _beyond_half_gap(points, normals, scale, cluster_points, cluster_normals, cluster, gap, out):
+        for i in prange(len(points)):
+            c = cluster[i]
+            total = 0.0
+            for axis in range(3):
+                dp = points[i, axis] - cluster_points[c, axis]
+                dn = scale * (normals[i, axis] - cluster_normals[c, axis])
+                total += dp * dp + dn * dn
+            half = 0.5 * gap[c]
+            out[i] = total >= half * half
 
     @njit(cache=True)
     def _kept_counts(indptr, indices, moved, out):
@@ -301,3 +314,29 @@ def merge_rows(
     out_rows = np.empty(total, dtype=np.int32)
     _merge_rows(indptr, indices, moved, new_indptr, new_indices, out_indptr, out_indices, out_rows)
     return out_indices, out_rows
+
+
+def beyond_half_gap(
+    points: np.ndarray,
+    normals: np.ndarray,
+    scale: float,
+    cluster_points: np.ndarray,
+    cluster_normals: np.ndarray,
+    cluster: np.ndarray,
+    gap: np.ndarray,
+) -> np.ndarray:
+    """(p,) bool: pieces whose distance to their cluster in (position, scale * normal)
+    is at least half their cluster's ``gap`` (the distance to the nearest other cluster)."""
+    out = np.empty(len(points), dtype=np.bool_)
+    with _threads_for(len(points) * 4):
+        _beyond_half_gap(
+            np.ascontiguousarray(points, dtype=np.float64),
+            np.ascontiguousarray(normals, dtype=np.float64),
+            float(scale),
+            np.ascontiguousarray(cluster_points, dtype=np.float64),
+            np.ascontiguousarray(cluster_normals, dtype=np.float64),
+            np.ascontiguousarray(cluster, dtype=np.int64),
+            np.ascontiguousarray(gap, dtype=np.float64),
+            out,
+        )
+    return out

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from . import _kernels
 from ._threads import query_workers
 from ._validate import positive_int
 from .pointset import PointSurface, mls_project, voronoi_pieces
@@ -201,14 +202,16 @@ def voronoi_centroids(points: np.ndarray, quad_points: np.ndarray, quad_masses: 
 
 def _merge(
     centroids: np.ndarray, areas: np.ndarray, piece_normals: np.ndarray, cluster: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    # area centroids, areas and mean normals of the clusters that hold area, and each
+    # piece's cluster renumbered among those
     count = int(cluster.max()) + 1
     mass = np.bincount(cluster, weights=areas, minlength=count)
     keep = mass > 0
     points = cluster_sums(cluster, areas, centroids, count)[keep] / mass[keep, None]
     normals = cluster_sums(cluster, areas, piece_normals, count)[keep]
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), np.finfo(float).tiny)
-    return points, mass[keep], normals
+    return points, mass[keep], normals, (np.cumsum(keep) - 1)[cluster]
 
 
 # Of the grid cells a surface crosses, the share that holds a piece's centroid (the surface
@@ -238,15 +241,29 @@ def _cluster_pieces(
         if abs(count - m) <= 0.05 * m:
             break
         cell *= np.sqrt(count / m)
-    points, mass, normals = _merge(centroids, areas, piece_normals, cluster)
+    points, mass, normals, cluster = _merge(centroids, areas, piece_normals, cluster)
     # Lloyd steps in position and normal (normals scaled by the spacing): pieces join the
     # nearest cluster on their own side of a thin part or a crease
-    piece_features = np.hstack([centroids, spacing * piece_normals])
     for _ in range(lloyd_steps):
-        _, cluster = cKDTree(np.hstack([points, spacing * normals])).query(
-            piece_features, k=1, workers=query_workers()
-        )
-        points, mass, normals = _merge(centroids, areas, piece_normals, cluster)
+        features = np.hstack([points, spacing * normals])
+        tree = cKDTree(features)
+        # a piece nearer its own cluster than half the distance from that cluster to the
+        # next one has no nearer cluster (triangle inequality): only the others are searched
+        # (about half of them), with the assignment of a search of all but at exact ties
+        gap = tree.query(features, k=2, workers=query_workers())[0][:, 1]
+        if _kernels.AVAILABLE:
+            beyond = _kernels.beyond_half_gap(
+                centroids, piece_normals, spacing, points, normals, cluster, gap
+            )
+        else:
+            offset = np.hstack([centroids - points[cluster], spacing * (piece_normals - normals[cluster])])
+            beyond = np.einsum("ij,ij->i", offset, offset) >= (0.5 * gap[cluster]) ** 2
+        search = np.flatnonzero(beyond)
+        if len(search):
+            cluster = cluster.copy()
+            wanted = np.hstack([centroids[search], spacing * piece_normals[search]])
+            cluster[search] = tree.query(wanted, k=1, workers=query_workers())[1]
+        points, mass, normals, cluster = _merge(centroids, areas, piece_normals, cluster)
     return points, mass, normals
 
 

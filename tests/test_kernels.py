@@ -94,3 +94,38 @@ def test_projection_matches_the_numpy_code(spot, numpy_only):
     differ = compiled.face_index != reference.face_index
     assert np.all(compiled.on_boundary[differ] & reference.on_boundary[differ])
     np.testing.assert_array_equal(compiled.on_boundary[~differ], reference.on_boundary[~differ])
+
+
+def test_quadrature_lloyd_step_matches_the_numpy_code(spot, numpy_only):
+    from surfwbn.quadrature import surface_quadrature
+
+    compiled = surface_quadrature(spot, 6000)
+    reference = numpy_only(surface_quadrature, spot, 6000)
+    np.testing.assert_array_equal(compiled.points, reference.points)
+    np.testing.assert_array_equal(compiled.masses, reference.masses)
+
+
+def test_pieces_within_half_the_gap_have_their_own_cluster_nearest():
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(4)
+    clusters, cluster_normals = rng.random((400, 3)), rng.normal(size=(400, 3))
+    cluster_normals /= np.linalg.norm(cluster_normals, axis=1, keepdims=True)
+    # pieces scattered about the clusters, as a grid's cells leave them
+    own = rng.integers(0, 400, 20000)
+    pieces = clusters[own] + rng.normal(0, 0.04, (20000, 3))
+    piece_normals = cluster_normals[own] + rng.normal(0, 0.2, (20000, 3))
+    piece_normals /= np.linalg.norm(piece_normals, axis=1, keepdims=True)
+    scale = 0.05
+    features = np.hstack([clusters, scale * cluster_normals])
+    tree = cKDTree(features)
+    # each piece's own cluster: the nearest for most, a random one for some
+    nearest = tree.query(np.hstack([pieces, scale * piece_normals]))[1]
+    own = np.where(rng.random(20000) < 0.8, nearest, own)
+    gap = tree.query(features, k=2)[0][:, 1]
+    beyond = _kernels.beyond_half_gap(pieces, piece_normals, scale, clusters, cluster_normals, own, gap)
+    # those not flagged keep their own cluster, which is the nearest; the flags are exact
+    assert np.all(nearest[~beyond] == own[~beyond])
+    offset = np.hstack([pieces - clusters[own], scale * (piece_normals - cluster_normals[own])])
+    np.testing.assert_array_equal(beyond, np.linalg.norm(offset, axis=1) >= 0.5 * gap[own])
+    assert 0.05 < (~beyond).mean() < 0.95
