@@ -2,7 +2,8 @@
 
 For each eps (relative to the area per sample) the square is sampled with several seeds;
 the table gives the mean delta_min, delta_avg (points within 0.05 of the border excluded)
-and Q6, next to the paper's rows.
+and Q6, next to the paper's rows. The runs keep the transport's own spacing
+(``min_distance=None``): the final separation would hide the clumping at large eps.
 
     python benchmarks/eps_table.py [--seeds 3] [--out FILE]
 """
@@ -44,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     for eps in (float(v) for v in args.eps.split(",")):
         stats = []
         for seed in range(args.seeds):
-            result = surfwbn.sample(surfwbn.unit_square(), 1024, seed=seed, eps=eps)
+            result = surfwbn.sample(surfwbn.unit_square(), 1024, seed=seed, eps=eps, min_distance=None)
             mask = interior_mask_square(result.points)
             spacing = spacing_stats(result.points, 1.0, mask=mask)
             q6 = bond_orientational_order(result.points, mask=mask)
