@@ -94,10 +94,16 @@ def quality(points: np.ndarray, surface) -> dict:
 
 
 def _warm_up() -> None:
-    # loads the compiled kernels (numba's on-disk cache; compiles on the very first run)
+    # loads the compiled kernels (numba's on-disk cache; compiles on the very first run),
+    # those of the plane and those of a mesh's quadrature
+    import trimesh
+
     import surfwbn
+    from surfwbn.surface import make_surface
 
     surfwbn.sample(surfwbn.unit_square(), 64, seed=0, max_iter=2)
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    surfwbn.sample(make_surface(sphere.vertices, sphere.faces), 64, seed=0, max_iter=2)
 
 
 def _peer(method: str, surface, n: int) -> np.ndarray:

@@ -196,11 +196,15 @@ def sharp_lines(surface: Surface, *, angle: float, spacing: float) -> FeatureLin
     vertices = surface.vertices
     length = np.linalg.norm(vertices[edges[:, 1]] - vertices[edges[:, 0]], axis=1)
     branch = _branches(edges, _corner_vertices(edges, vertices))
-    flat = _flat_sides(surface, edges, faces, spacing)
-    keep = (np.bincount(branch, weights=length)[branch] >= _MIN_BRANCH * spacing) & (
-        np.bincount(branch, weights=length * flat)[branch]
-        >= _FLAT_SHARE * np.bincount(branch, weights=length)[branch]
-    )
+    branch_length = np.bincount(branch, weights=length)
+    keep = branch_length[branch] >= _MIN_BRANCH * spacing
+    if not keep.any():
+        return None
+    # of the long branches, those whose sides are flat along enough of their length
+    flat = np.zeros(len(edges), dtype=bool)
+    flat[keep] = _flat_sides(surface, edges[keep], faces[keep], spacing)
+    flat_length = np.bincount(branch, weights=length * flat, minlength=len(branch_length))
+    keep &= flat_length[branch] >= _FLAT_SHARE * branch_length[branch]
     if not keep.any():
         return None
     edges, faces, length, branch = edges[keep], faces[keep], length[keep], branch[keep]

@@ -1004,7 +1004,13 @@ def _start_with_lines(problem: SamplingProblem, masses: np.ndarray, rng: np.rand
     # outside (a band only around the held samples themselves leaves gaps between them,
     # where free samples then stay: capacity CV 0.063 against 0.045 on fandisk)
     spacing = _hex_spacing(problem.surface, problem.n)
-    band = project_onto_lines(lines, quadrature.points).distance < np.sqrt(3.0) / 4.0 * spacing
+    width = np.sqrt(3.0) / 4.0 * spacing
+    # only the quadrature points near a piece's midpoint can lie in the band
+    near = np.flatnonzero(
+        np.isfinite(lines.tree.query(quadrature.points, distance_upper_bound=width + spacing)[0])
+    )
+    band = np.zeros(quadrature.size, dtype=bool)
+    band[near] = project_onto_lines(lines, quadrature.points[near]).distance < width
     if len(corners):
         band |= cKDTree(corners).query(quadrature.points)[0] < 0.5 * spacing
     free = quadrature.points[
