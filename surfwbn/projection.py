@@ -27,6 +27,7 @@ __all__ = [
     "build_projector",
     "build_mls_projector",
     "project",
+    "candidate_faces",
     "Projection",
     "barycentric",
 ]
@@ -180,12 +181,36 @@ def barycentric(corners: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np
     return (d22 * r1 - d12 * r2) / determinant, (d11 * r2 - d12 * r1) / determinant
 
 
+def candidate_faces(
+    projector: SurfaceProjector, points: np.ndarray, workers: int | None = None
+) -> np.ndarray:
+    """The faces under each point's nearest pieces: the candidates of :func:`project`.
+
+    Parameters
+    ----------
+    projector : SurfaceProjector
+    points : (n, 3) float array
+    workers : int, optional
+        KD-tree query threads.
+
+    Returns
+    -------
+    (n, k) int array
+        Face indices, k = ``projector.candidates``.
+    """
+    k = projector.candidates
+    workers = query_workers(len(points)) if workers is None else workers
+    _, nearest_piece = projector.tree.query(points, k=k, workers=workers)
+    return projector.piece_face[nearest_piece.reshape(len(points), k)]
+
+
 def project(
     projector: SurfaceProjector | MLSProjector,
     points: np.ndarray,
     *,
     normals: np.ndarray | None = None,
     workers: int | None = None,
+    candidates: np.ndarray | None = None,
 ) -> Projection:
     """Move each point onto the surface: its closest point on a mesh, or by MLS.
 
@@ -196,6 +221,11 @@ def project(
     normals : (n, 3) float array, optional
         For MLS: the normals the points are expected to have (their normals before they
         moved), which keep each fit to its own side of a thin part.
+    workers : int, optional
+        KD-tree query threads.
+    candidates : (n, k) int array, optional
+        Candidate faces per point (:func:`candidate_faces`), e.g. those found for nearby
+        positions; searched here when omitted (meshes only).
 
     Returns
     -------
@@ -229,10 +259,8 @@ def project(
             on_boundary=np.zeros(len(points), dtype=bool),
             normals=moved.normals,
         )
-    k = projector.candidates
-    workers = query_workers(len(points)) if workers is None else workers
-    _, nearest_piece = projector.tree.query(points, k=k, workers=workers)
-    candidate = projector.piece_face[nearest_piece.reshape(len(points), k)]
+    candidate = candidate_faces(projector, points, workers) if candidates is None else np.asarray(candidates)
+    k = candidate.shape[1]
     if _kernels.AVAILABLE:
         closest = _kernels.closest_on_candidates(points, candidate, projector.triangles)
         points, face, distance, edge = closest

@@ -53,7 +53,14 @@ from .density import DensityLike, density_masses
 from .features import FeatureLines, branch_counts, project_onto_lines, sharp_lines
 from .geodesic import METRICS, GeodesicTable, geodesic_cost, geodesic_table, pairs_apart, tangent_pull
 from .pointset import PointSurface
-from .projection import MLSProjector, SurfaceProjector, build_mls_projector, build_projector, project
+from .projection import (
+    MLSProjector,
+    SurfaceProjector,
+    build_mls_projector,
+    build_projector,
+    candidate_faces,
+    project,
+)
 from .quadrature import Quadrature, quadrature_spacing, surface_quadrature, voronoi_centroids
 from .separation import close_pairs, separate
 from .surface import Surface, principal_frame, refine
@@ -381,6 +388,10 @@ class SamplerState:
     previous_points : (N, 3) float array or None
         Sample positions before the last iteration (its step carries momentum into the
         next); None before the first.
+    candidates : (N, k) int array or None
+        Candidate faces of each sample's closest-point search, reused while the sample
+        stays near ``candidate_anchors``, where they were found (meshes only).
+    candidate_anchors : (N, 3) float array or None
     """
 
     points: np.ndarray
@@ -395,6 +406,8 @@ class SamplerState:
     sinkhorn_iterations: int = 0
     converged: bool = False
     previous_points: np.ndarray | None = None
+    candidates: np.ndarray | None = field(default=None, repr=False)
+    candidate_anchors: np.ndarray | None = field(default=None, repr=False)
 
 
 @dataclass(frozen=True)
@@ -976,6 +989,8 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
         points=projection.points,
         face_index=projection.face_index,
         normals=projection.normals,
+        candidates=projection.candidates,
+        candidate_anchors=projection.candidate_anchors,
         potentials=(None,) * count,
         neighbours=(None,) * count,
         random_key=int(rng.integers(2**62)),
@@ -1023,20 +1038,39 @@ def _start_with_lines(problem: SamplingProblem, masses: np.ndarray, rng: np.rand
 
 @dataclass(frozen=True)
 class _Placement:
-    # where samples landed: on the surface, the held ones on the feature lines
+    # where samples landed: on the surface, the held ones on the feature lines; and the
+    # candidate faces of the closest-point search with the positions they were found for
     points: np.ndarray
     face_index: np.ndarray
     normals: np.ndarray
+    candidates: np.ndarray | None = None
+    candidate_anchors: np.ndarray | None = None
 
 
-def _projected(problem: SamplingProblem, points: np.ndarray, normals: np.ndarray | None = None) -> _Placement:
+# Candidate faces found for a position serve the closest-point search while the sample is
+# within this many spacings sqrt(A / n) of it (a seventh of the projector's pieces' edge).
+_CANDIDATE_SLACK = 0.1
+
+
+def _projected(problem: SamplingProblem, points: np.ndarray, state: SamplerState | None = None) -> _Placement:
     # proposed positions onto the surface; samples on feature lines onto the lines, and
     # the corner samples back to their corners
-    projection = project(problem.projector, points, normals=normals)
+    projector = problem.projector
+    candidates = anchors = None
+    if isinstance(projector, SurfaceProjector):
+        candidates, anchors = _candidates(problem, points, state)
+    normals = None if state is None else state.normals
+    projection = project(projector, points, normals=normals, candidates=candidates)
+    placed = _Placement(projection.points, projection.face_index, projection.normals, candidates, anchors)
     if problem.lines is None:
-        return _Placement(projection.points, projection.face_index, projection.normals)
+        return placed
     lines = problem.lines
-    placed = _Placement(projection.points.copy(), projection.face_index.copy(), projection.normals.copy())
+    placed = dataclasses.replace(
+        placed,
+        points=placed.points.copy(),
+        face_index=placed.face_index.copy(),
+        normals=placed.normals.copy(),
+    )
     on_lines = problem.on_lines
     on_line = project_onto_lines(lines, points[on_lines], problem.line_branch)
     placed.points[on_lines] = on_line.points
@@ -1047,6 +1081,24 @@ def _projected(problem: SamplingProblem, points: np.ndarray, normals: np.ndarray
     placed.face_index[at_corners] = lines.corner_faces
     placed.normals[at_corners] = lines.corner_normals
     return placed
+
+
+def _candidates(
+    problem: SamplingProblem, points: np.ndarray, state: SamplerState | None
+) -> tuple[np.ndarray, np.ndarray]:
+    # the closest-point candidates of each position: those of the last search where the
+    # sample stayed within the slack of where it was searched, found again elsewhere
+    if state is None or state.candidates is None:
+        return candidate_faces(problem.projector, points), points.copy()
+    slack = _CANDIDATE_SLACK * np.sqrt(problem.surface.area / problem.n)
+    offset = points - state.candidate_anchors
+    moved = np.flatnonzero(np.einsum("ij,ij->i", offset, offset) > slack * slack)
+    candidates, anchors = state.candidates, state.candidate_anchors
+    if len(moved):
+        candidates, anchors = candidates.copy(), anchors.copy()
+        candidates[moved] = candidate_faces(problem.projector, points[moved])
+        anchors[moved] = points[moved]
+    return candidates, anchors
 
 
 # iterations in a row whose relative energy change must stay below tol for a stop
@@ -1184,7 +1236,7 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
         # overtake their neighbours and land on them
         on_lines = problem.on_lines
         proposal[on_lines] = target[on_lines]
-    projection = _projected(problem, proposal, state.normals)
+    projection = _projected(problem, proposal, state)
     history = state.energy_history + (energy,)
     # the over-relaxed energy need not fall monotonically: a turning point is not a stop,
     # so the change must stay below tol for several iterations in a row
@@ -1205,6 +1257,8 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
         sinkhorn_iterations=sweeps,
         converged=converged,
         previous_points=state.points,
+        candidates=projection.candidates,
+        candidate_anchors=projection.candidate_anchors,
     )
 
 
