@@ -192,10 +192,13 @@ def test_two_sides_closer_than_the_spacing_are_blue_noise_each(shape):
     for (geo, _), (straight, _) in zip(stats["geodesic"], stats["straight"], strict=True):
         # straight-line costs make the two sides repel each other through the gap
         assert straight.delta_min < geo.delta_min - 0.15 and straight.delta_avg < geo.delta_avg - 0.05
-    # with the crease correction (opposite normals: costs doubled) the sides still
-    # interfere: their spacing is less even
-    for (geo, _), (euclid, _) in zip(stats["geodesic"], stats["euclidean"], strict=True):
-        assert euclid.p01 < geo.p01
+    # the crease correction (opposite normals: costs doubled) removes most of the
+    # interference: each side's delta_avg within 0.02 of the geodesic one, far above the
+    # straight line's (measured: 0.879-0.887 against 0.883-0.898 and 0.60-0.73)
+    for (geo, _), (euclid, _), (straight, _) in zip(
+        stats["geodesic"], stats["euclidean"], stats["straight"], strict=True
+    ):
+        assert euclid.delta_avg >= geo.delta_avg - 0.02 and euclid.delta_avg > straight.delta_avg + 0.1
 
 
 @pytest.mark.slow

@@ -98,8 +98,9 @@ def test_bunny_quality_and_samples_on_the_surface(bunny):
 
 
 _COARSE_TIPS = pytest.mark.xfail(
-    reason="the cow's tail tip and horns, a few faces each folded within a spacing, keep close "
-    "pairs with Euclidean and with geodesic costs (README, Geodesic costs)",
+    reason="the cow's coarse facets (edges sharper than 30 degrees along 1600 spacings) and its "
+    "parts thinner than the spacing hold delta_avg at 0.86, and pushing the close pairs there "
+    "apart raises the capacity cv to 0.057 (README, Limits)",
     strict=False,
 )
 
