@@ -40,7 +40,14 @@ def _run(case: dict) -> dict:
     planar = case["mesh"] is None
     surface = surfwbn.unit_square() if planar else load_surface(case["mesh"])
     from surfwbn.classes import class_spec
-    from surfwbn.sampler import SamplerConfig, initial_state, prepare, result_from_state, step
+    from surfwbn.sampler import (
+        SamplerConfig,
+        initial_state,
+        prepare,
+        result_from_state,
+        separate_close_pairs,
+        step,
+    )
 
     config = SamplerConfig(
         quad_ratio=case.get("quad_ratio", 1 / 8), **({"eps": case["eps"]} if "eps" in case else {})
@@ -52,7 +59,8 @@ def _run(case: dict) -> dict:
     state = initial_state(problem, 0)
     while state.iteration < config.iteration_cap(len(case["counts"])) and not state.converged:
         state = step(problem, state)
-    result = result_from_state(problem, state, seed=0)
+    state, separated = separate_close_pairs(problem, state)
+    result = result_from_state(problem, state, seed=0, separated=separated)
     seconds = time.perf_counter() - start
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - baseline
     row = {

@@ -36,7 +36,7 @@ DEFAULT_MESHES = HERE.parents[1] / "shared" / "data" / "meshes"
 def _run_case(case: dict) -> dict:
     from surfwbn.analysis import capacity_stats, spacing_stats
     from surfwbn.io import load_surface
-    from surfwbn.sampler import SamplerConfig, initial_state, prepare, step
+    from surfwbn.sampler import SamplerConfig, initial_state, prepare, separate_close_pairs, step
     from surfwbn.surface import refine
 
     surface = load_surface(case["mesh"])
@@ -50,6 +50,10 @@ def _run_case(case: dict) -> dict:
         tick = time.perf_counter()
         state = step(problem, state)
         times.append(time.perf_counter() - tick)
+    # the end of surfwbn.sample: close pairs pushed apart (timed with the iterations)
+    tick = time.perf_counter()
+    state, _ = separate_close_pairs(problem, state)
+    finish = time.perf_counter() - tick
     stats = spacing_stats(state.points, surface.area)
     pieces = refine(surface, np.sqrt(surface.area / (150 * case["n"])))
     table = problem.geodesic
@@ -59,7 +63,7 @@ def _run_case(case: dict) -> dict:
         "setup_seconds": setup,
         "seconds_per_iteration": float(np.mean(times)),
         "iterations": state.iteration,
-        "total_seconds": setup + float(np.sum(times)),
+        "total_seconds": setup + float(np.sum(times)) + finish,
         "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "exceptions_per_quad_point": table.n_exceptions / table.size if table else 0.0,
         "graph_edges": table.graph_edges if table else 0,
