@@ -41,6 +41,8 @@ __all__ = [
     "kept_counts",
     "merge_rows",
     "beyond_half_gap",
+    "cluster_totals",
+    "lattice_pieces",
 ]
 
 
@@ -182,6 +184,38 @@ if AVAILABLE:
                 total += dp * dp + dn * dn
             half = 0.5 * gap[c]
             out[i] = total >= half * half
+
+    @njit(parallel=True, cache=True)
+    def _lattice_pieces(corners, faces, divisions, offsets, out):
+        # the centroids of the k^2 sub-triangles of each face, upward ones then downward,
+        # each in (i, j) order, as _lattice_centroids lays them
+        for f in prange(len(faces)):
+            face = faces[f]
+            k = divisions[f]
+            p = offsets[f]
+            for down in range(2):
+                shift = (2.0 / 3.0) if down else (1.0 / 3.0)
+                for i in range(k):
+                    for j in range(k - i - down):
+                        b1 = (i + shift) / k
+                        b2 = (j + shift) / k
+                        for axis in range(3):
+                            origin = corners[face, 0, axis]
+                            e1 = corners[face, 1, axis] - origin
+                            e2 = corners[face, 2, axis] - origin
+                            out[p, axis] = origin + b1 * e1 + b2 * e2
+                        p += 1
+
+    @njit(cache=True)
+    def _cluster_totals(cluster, areas, points, normals, mass, point_sums, normal_sums):
+        # one pass of area-weighted sums per cluster (a scatter: one thread)
+        for i in range(len(cluster)):
+            c = cluster[i]
+            a = areas[i]
+            mass[c] += a
+            for axis in range(3):
+                point_sums[c, axis] += a * points[i, axis]
+                normal_sums[c, axis] += a * normals[i, axis]
 
     @njit(cache=True)
     def _kept_counts(indptr, indices, moved, out):
@@ -337,6 +371,43 @@ def beyond_half_gap(
             np.ascontiguousarray(cluster_normals, dtype=np.float64),
             np.ascontiguousarray(cluster, dtype=np.int64),
             np.ascontiguousarray(gap, dtype=np.float64),
+            out,
+        )
+    return out
+
+
+def cluster_totals(
+    cluster: np.ndarray, areas: np.ndarray, points: np.ndarray, normals: np.ndarray, count: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per cluster: the areas' sum (count,), and the area-weighted sums of the points and of
+    the normals (count, 3), in one pass."""
+    mass = np.zeros(count)
+    point_sums = np.zeros((count, 3))
+    normal_sums = np.zeros((count, 3))
+    _cluster_totals(
+        np.ascontiguousarray(cluster, dtype=np.int64),
+        np.ascontiguousarray(areas, dtype=np.float64),
+        np.ascontiguousarray(points, dtype=np.float64),
+        np.ascontiguousarray(normals, dtype=np.float64),
+        mass,
+        point_sums,
+        normal_sums,
+    )
+    return mass, point_sums, normal_sums
+
+
+def lattice_pieces(corners: np.ndarray, faces: np.ndarray, divisions: np.ndarray) -> np.ndarray:
+    """Centroids (p, 3) of the k^2 equal sub-triangles of ``faces`` (k = ``divisions``), face
+    by face in the given order; ``corners`` (n_f, 3, 3)."""
+    counts = divisions.astype(np.int64) ** 2
+    offsets = np.cumsum(counts) - counts
+    out = np.empty((int(counts.sum()), 3))
+    with _threads_for(int(counts.sum()) * 4):
+        _lattice_pieces(
+            np.ascontiguousarray(corners, dtype=np.float64),
+            np.ascontiguousarray(faces, dtype=np.int64),
+            np.ascontiguousarray(divisions, dtype=np.int64),
+            offsets,
             out,
         )
     return out

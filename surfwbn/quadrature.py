@@ -206,10 +206,17 @@ def _merge(
     # area centroids, areas and mean normals of the clusters that hold area, and each
     # piece's cluster renumbered among those
     count = int(cluster.max()) + 1
-    mass = np.bincount(cluster, weights=areas, minlength=count)
+    if _kernels.AVAILABLE:
+        mass, point_sums, normal_sums = _kernels.cluster_totals(
+            cluster, areas, centroids, piece_normals, count
+        )
+    else:
+        mass = np.bincount(cluster, weights=areas, minlength=count)
+        point_sums = cluster_sums(cluster, areas, centroids, count)
+        normal_sums = cluster_sums(cluster, areas, piece_normals, count)
     keep = mass > 0
-    points = cluster_sums(cluster, areas, centroids, count)[keep] / mass[keep, None]
-    normals = cluster_sums(cluster, areas, piece_normals, count)[keep]
+    points = point_sums[keep] / mass[keep, None]
+    normals = normal_sums[keep]
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), np.finfo(float).tiny)
     return points, mass[keep], normals, (np.cumsum(keep) - 1)[cluster]
 
@@ -227,13 +234,16 @@ def _cluster_pieces(
     spacing: float,
     lloyd_steps: int,
     frame: tuple[np.ndarray, np.ndarray] | None = None,
+    faces: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # the grid is laid in the pieces' principal frame (or the given one: the frame of the
     # faces the pieces split), so it turns with the surface
     origin, axes = frame or principal_frame(centroids, areas)
     local = (centroids - origin) @ axes.T
-    # a surface of area A crosses A * mean(|n_x| + |n_y| + |n_z|) / c^2 cells of side c
-    crossing = float(areas @ np.abs(piece_normals @ axes.T).sum(axis=1)) / float(areas.sum())
+    # a surface of area A crosses A * mean(|n_x| + |n_y| + |n_z|) / c^2 cells of side c;
+    # over the faces (areas, normals) the pieces split when given, the same sum
+    weights, directions = (areas, piece_normals) if faces is None else faces
+    crossing = float(weights @ np.abs(directions @ axes.T).sum(axis=1)) / float(weights.sum())
     cell = spacing * np.sqrt(_CELLS_HIT * crossing)
     for _ in range(3):
         cluster = _cluster_by_grid(local, piece_normals, areas, cell)
@@ -318,7 +328,14 @@ def surface_quadrature(
     # faces rather than their many pieces
     frame = principal_frame(surface.vertices[surface.faces].mean(axis=1), surface.face_areas)
     points, mass, normals = _cluster_pieces(
-        refined.centroids, refined.areas, piece_normals, m, spacing, lloyd_steps, frame
+        refined.centroids,
+        refined.areas,
+        piece_normals,
+        m,
+        spacing,
+        lloyd_steps,
+        frame,
+        faces=(surface.face_areas, surface.face_normals),
     )
     masses = mass / mass.sum()
     return Quadrature(

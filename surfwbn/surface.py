@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _kernels
 from ._validate import points_array, positive_float
 
 __all__ = [
@@ -221,6 +222,16 @@ def refine(surface: Surface, max_edge: float) -> RefinedSurface:
     edge2 = corners[:, 2] - corners[:, 0]
     longest = np.max(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2), axis=1)
     divisions = np.maximum(np.ceil(longest / max_edge - 1e-9), 1).astype(np.int64)
+    if _kernels.AVAILABLE:
+        # the same pieces in the same order (faces grouped by k), in one compiled pass
+        order = np.argsort(divisions, kind="stable")
+        k = divisions[order]
+        return RefinedSurface(
+            centroids=_kernels.lattice_pieces(corners, order, k),
+            areas=np.repeat(surface.face_areas[order] / k**2, k**2),
+            parent_face=np.repeat(order, k**2),
+            max_edge=float(max_edge),
+        )
     centroids, areas, parents = [], [], []
     for k in np.unique(divisions):
         faces = np.flatnonzero(divisions == k)

@@ -129,3 +129,15 @@ def test_pieces_within_half_the_gap_have_their_own_cluster_nearest():
     offset = np.hstack([pieces - clusters[own], scale * (piece_normals - cluster_normals[own])])
     np.testing.assert_array_equal(beyond, np.linalg.norm(offset, axis=1) >= 0.5 * gap[own])
     assert 0.05 < (~beyond).mean() < 0.95
+
+
+def test_refinement_matches_the_numpy_code(spot, numpy_only):
+    from surfwbn.surface import refine
+
+    for edge in (0.02, 0.05):
+        compiled, reference = refine(spot, edge), numpy_only(refine, spot, edge)
+        # the same pieces in the same order, bit for bit
+        np.testing.assert_array_equal(compiled.centroids, reference.centroids)
+        np.testing.assert_array_equal(compiled.areas, reference.areas)
+        np.testing.assert_array_equal(compiled.parent_face, reference.parent_face)
+        assert len(np.unique(compiled.parent_face)) == len(spot.faces)
