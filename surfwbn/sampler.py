@@ -128,7 +128,9 @@ class SamplerConfig:
         Sampling ratio n / m (samples per quadrature point), at most 1/2.
     cutoff : float
         Neighbourhood radius in units of sqrt(eps_abs): pairs farther apart carry a kernel
-        value below exp(-cutoff**2) of the peak and are dropped (3 -> 1.2e-4).
+        value below exp(-cutoff**2) of the peak and are dropped (2.5 -> 1.9e-3; for an
+        even density also the share of a sample's kernel mass dropped, below the
+        marginal tolerance; 3 measured the same statistics at 9 % more time).
     sinkhorn_tol : float
         Final L1 tolerance on the plan's sample marginal.
     sinkhorn_start_tol : float
@@ -182,7 +184,7 @@ class SamplerConfig:
     max_iter: int | None = None
     tol: float = 1e-4
     quad_ratio: float = 1 / 8
-    cutoff: float = 3.0
+    cutoff: float = 2.5
     sinkhorn_tol: float = 1e-2
     sinkhorn_start_tol: float = 5e-2
     sinkhorn_max_iter: int = 100
@@ -543,7 +545,7 @@ def memory_estimate(
     --------
     >>> from surfwbn.surface import unit_square
     >>> round(memory_estimate(unit_square(), 100000, SamplerConfig()) / 2**30, 2)  # GiB
-    1.14
+    0.96
     """
     spec = counts if isinstance(counts, ClassSpec) else class_spec(counts)
     m = quadrature_size if quadrature_size is not None else int(np.ceil(sum(spec.counts) / config.quad_ratio))
