@@ -62,7 +62,7 @@ from .projection import (
     project,
 )
 from .quadrature import Quadrature, quadrature_spacing, surface_quadrature, voronoi_centroids
-from .separation import close_pairs, separate
+from .separation import separate
 from .surface import Surface, principal_frame, refine
 from .transport import sinkhorn
 
@@ -1387,8 +1387,6 @@ def separate_close_pairs(problem: SamplingProblem, state: SamplerState) -> tuple
         def apart(points: np.ndarray, normals: np.ndarray, pairs: np.ndarray) -> np.ndarray:
             return pairs_apart(table, points, normals, pairs, below_cosine=_GAP_COSINE)
 
-    if len(close_pairs(state.points, radii, fixed=problem.held, apart=apart, normals=state.normals)[0]) == 0:
-        return state, 0
     separation = separate(
         problem.projector,
         state.points,
@@ -1398,6 +1396,8 @@ def separate_close_pairs(problem: SamplingProblem, state: SamplerState) -> tuple
         fixed=problem.held,
         apart=apart,
     )
+    if separation.moved == 0:
+        return state, 0
     moved = dataclasses.replace(
         state, points=separation.points, normals=separation.normals, face_index=separation.face_index
     )

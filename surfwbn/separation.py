@@ -89,16 +89,45 @@ def close_pairs(
         The sum of the radii times ``1 + margin``, less the distance.
     """
     pairs = cKDTree(points).query_pairs(2 * radii.max(), output_type="ndarray")
+    return _too_close(points, radii, pairs, margin, fixed, apart, normals)
+
+
+def _pairs_near(points: np.ndarray, subset: np.ndarray, tree: cKDTree, reach: float) -> np.ndarray:
+    # every pair (i < j) with i or j in ``subset`` closer than ``reach``, found in a tree of
+    # earlier positions: ``reach`` covers the farthest any point has moved since
+    found = tree.query_ball_point(points[subset], reach)
+    counts = np.fromiter((len(f) for f in found), dtype=np.int64, count=len(found))
+    if counts.sum() == 0:
+        return np.empty((0, 2), dtype=np.int64)
+    first = np.repeat(subset, counts)
+    second = np.concatenate([np.asarray(f, dtype=np.int64) for f in found])
+    keep = first != second
+    pairs = np.sort(np.stack([first[keep], second[keep]], axis=1), axis=1)
+    return np.unique(pairs, axis=0)
+
+
+def _too_close(
+    points: np.ndarray,
+    radii: np.ndarray,
+    pairs: np.ndarray,
+    margin: float,
+    fixed: np.ndarray | None,
+    apart: PairFilter | None,
+    normals: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    # of candidate pairs, those closer than the sum of their radii and left to move
     if len(pairs) and fixed is not None:
         pairs = pairs[~(fixed[pairs[:, 0]] & fixed[pairs[:, 1]])]
+    if len(pairs):
+        gap = np.linalg.norm(points[pairs[:, 0]] - points[pairs[:, 1]], axis=1)
+        need = radii[pairs[:, 0]] + radii[pairs[:, 1]]
+        pairs, gap, need = pairs[gap < need], gap[gap < need], need[gap < need]
     if len(pairs) and apart is not None:
-        pairs = pairs[~apart(points, normals, pairs)]
+        kept = ~apart(points, normals, pairs)
+        pairs, gap, need = pairs[kept], gap[kept], need[kept]
     if len(pairs) == 0:
         return pairs.reshape(0, 2), np.empty(0)
-    gap = np.linalg.norm(points[pairs[:, 0]] - points[pairs[:, 1]], axis=1)
-    need = radii[pairs[:, 0]] + radii[pairs[:, 1]]
-    bad = gap < need
-    return pairs[bad], (need * (1 + margin) - gap)[bad]
+    return pairs, need * (1 + margin) - gap
 
 
 def _some_tangent(normals: np.ndarray) -> np.ndarray:
@@ -161,6 +190,9 @@ def separate(
     fixed = np.zeros(len(points), dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
     pairs, deficit = close_pairs(points, radii, margin, fixed, apart, normals)
     before = len(np.unique(pairs))
+    # later steps: only pairs with a point that just moved can be close (one tree of the
+    # starting positions, searched around those points)
+    tree, start = cKDTree(points), points.copy()
     moved = np.zeros(len(points), dtype=bool)
     steps = 0
     while len(pairs) and steps < max_steps:
@@ -189,7 +221,9 @@ def separate(
         points[shift], normals[shift], face_index[shift] = landed.points, landed.normals, landed.face_index
         moved[shift] = True
         steps += 1
-        pairs, deficit = close_pairs(points, radii, margin, fixed, apart, normals)
+        drift = float(np.sqrt(np.max(np.einsum("ij,ij->i", points - start, points - start))))
+        near = _pairs_near(points, shift, tree, 2 * radii.max() + drift)
+        pairs, deficit = _too_close(points, radii, near, margin, fixed, apart, normals)
     return Separation(
         points=points,
         normals=normals,
