@@ -334,6 +334,11 @@ class SamplingProblem:
     at_corners: np.ndarray | None = field(default=None, repr=False)
     line_branch: np.ndarray | None = field(default=None, repr=False)
 
+    @functools.cached_property
+    def uniform_target(self) -> bool:
+        """Whether every class's target is the area measure itself (no density, no points)."""
+        return self.shared_target and _is_uniform(self.class_masses[0], self.quadrature)
+
     @property
     def held(self) -> np.ndarray | None:
         """(N,) bool array: the samples on feature lines or at their corners (None without lines)."""
@@ -717,7 +722,7 @@ def prepare(
         and geodesic is None
         and targets is None
         and spec.n_classes == 1
-        and np.allclose(class_masses[0], quadrature.masses, rtol=1e-9, atol=0)
+        and _is_uniform(class_masses[0], quadrature)
     ):
         lines, on_lines, at_corners, line_branch = _feature_samples(surface, n, config.feature_angle)
     return SamplingProblem(
@@ -737,6 +742,11 @@ def prepare(
         at_corners=at_corners,
         line_branch=line_branch,
     )
+
+
+def _is_uniform(masses: np.ndarray, quadrature: Quadrature) -> bool:
+    # a target measure on the quadrature that is its area measure (a uniform density)
+    return bool(np.allclose(masses, quadrature.masses, rtol=1e-9, atol=0))
 
 
 # At most this share of the samples is held on feature lines and their corners.
@@ -1370,10 +1380,7 @@ def separate_close_pairs(problem: SamplingProblem, state: SamplerState) -> tuple
         Samples that moved.
     """
     bound = problem.config.min_distance
-    uniform = problem.shared_target and np.allclose(
-        problem.class_masses[0], problem.quadrature.masses, rtol=1e-9, atol=0
-    )
-    if bound is None or not uniform:
+    if bound is None or not problem.uniform_target:
         return state, 0
     radius = 0.5 * bound * _hex_spacing(problem.surface, problem.n)
     radii = np.full(problem.n, radius)
