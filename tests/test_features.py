@@ -137,3 +137,20 @@ def test_lines_only_for_one_uniform_class(box):
     for angle in (0, 180, -5):
         with pytest.raises(ValueError, match="feature_angle"):
             SamplerConfig(feature_angle=angle)
+
+
+def test_command_line_reports_the_feature_samples(tmp_path, box, capsys):
+    from data_gen.meshes import write_mesh
+    from surfwbn.cli import main
+
+    mesh = tmp_path / "box.obj"
+    write_mesh(mesh, box.vertices, box.faces)
+    out = tmp_path / "box.npz"
+    assert main(["sample", str(mesh), "-n", "600", "-o", str(out), "--max-iter", "4"]) == 0
+    held = prepare(box, 600).held.sum()
+    assert f"{held} on feature lines" in capsys.readouterr().out
+    assert (
+        main(["sample", str(mesh), "-n", "600", "-o", str(out), "--max-iter", "4", "--feature-angle", "0"])
+        == 0
+    )
+    assert "on feature lines" not in capsys.readouterr().out

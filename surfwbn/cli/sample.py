@@ -216,9 +216,14 @@ def run(args: argparse.Namespace) -> int:
         )
     if not args.quiet:
         status = "converged" if result.converged else "iteration cap"
+        extras = [f"{int(result.on_features.sum())} on feature lines"] if result.on_features.any() else []
+        if result.separated:
+            extras.append(f"{result.separated} pushed apart")
         print(
             f"{result.n} samples on {source} in {time.perf_counter() - start:.2f} s, "
             f"{result.iterations} iterations ({status}), energy {result.energy_history[-1]:.5f}"
-            f" -> {output}" + (f", {args.png}" if args.png is not None else "")
+            + "".join(f", {extra}" for extra in extras)
+            + f" -> {output}"
+            + (f", {args.png}" if args.png is not None else "")
         )
     return 0
