@@ -260,12 +260,10 @@ def _flat_sides(surface: Surface, edges: np.ndarray, faces: np.ndarray, spacing:
     normals = surface.face_normals
     centroids = surface.vertices[surface.faces].mean(axis=1)
     midpoints = surface.vertices[edges].mean(axis=1)
-    near = cKDTree(centroids).query_ball_point(midpoints, _SIDE_REACH * spacing)
-    lengths = np.fromiter((len(f) for f in near), dtype=np.int64, count=len(near))
-    owner = np.repeat(np.arange(len(edges)), lengths)
-    face = (
-        np.concatenate([np.asarray(f, dtype=np.int64) for f in near]) if len(near) else np.empty(0, np.int64)
+    near = cKDTree(midpoints).sparse_distance_matrix(
+        cKDTree(centroids), _SIDE_REACH * spacing, output_type="ndarray"
     )
+    owner, face = near["i"].astype(np.int64), near["j"].astype(np.int64)
     closest = np.maximum(
         np.einsum("ij,ij->i", normals[face], normals[faces[owner, 0]]),
         np.einsum("ij,ij->i", normals[face], normals[faces[owner, 1]]),

@@ -339,7 +339,7 @@ class SamplingProblem:
         """Whether every class's target is the area measure itself (no density, no points)."""
         return self.shared_target and _is_uniform(self.class_masses[0], self.quadrature)
 
-    @property
+    @functools.cached_property
     def held(self) -> np.ndarray | None:
         """(N,) bool array: the samples on feature lines or at their corners (None without lines)."""
         return None if self.lines is None else self.on_lines | self.at_corners

@@ -95,12 +95,8 @@ def close_pairs(
 def _pairs_near(points: np.ndarray, subset: np.ndarray, tree: cKDTree, reach: float) -> np.ndarray:
     # every pair (i < j) with i or j in ``subset`` closer than ``reach``, found in a tree of
     # earlier positions: ``reach`` covers the farthest any point has moved since
-    found = tree.query_ball_point(points[subset], reach)
-    counts = np.fromiter((len(f) for f in found), dtype=np.int64, count=len(found))
-    if counts.sum() == 0:
-        return np.empty((0, 2), dtype=np.int64)
-    first = np.repeat(subset, counts)
-    second = np.concatenate([np.asarray(f, dtype=np.int64) for f in found])
+    found = cKDTree(points[subset]).sparse_distance_matrix(tree, reach, output_type="ndarray")
+    first, second = subset[found["i"]], found["j"].astype(np.int64)
     keep = first != second
     pairs = np.sort(np.stack([first[keep], second[keep]], axis=1), axis=1)
     return np.unique(pairs, axis=0)
