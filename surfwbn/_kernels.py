@@ -40,9 +40,10 @@ __all__ = [
     "rows_in_order",
     "kept_counts",
     "merge_rows",
-    "beyond_half_gap",
+    "nearest_listed",
     "cluster_totals",
     "lattice_pieces",
+    "grid_clusters",
 ]
 
 
@@ -174,16 +175,30 @@ if AVAILABLE:
             place[r] += 1
 
     @njit(parallel=True, cache=True)
-    def _beyond_half_gap(points, normals, scale, cluster_points, cluster_normals, cluster, gap, out):
+    def _nearest_listed(points, normals, scale, cluster_points, cluster_normals, cluster, listed, reach, out):
+        # each piece's nearest cluster in (position, scale * normal) among its own and the
+        # clusters listed for its own, when that is provably its nearest of all: any cluster
+        # not listed lies at least reach[c] from the piece's cluster c, so at least
+        # reach[c] - (distance to c) from the piece; -1 where the list cannot decide
         for i in prange(len(points)):
             c = cluster[i]
-            total = 0.0
+            own = 0.0
             for axis in range(3):
                 dp = points[i, axis] - cluster_points[c, axis]
                 dn = scale * (normals[i, axis] - cluster_normals[c, axis])
-                total += dp * dp + dn * dn
-            half = 0.5 * gap[c]
-            out[i] = total >= half * half
+                own += dp * dp + dn * dn
+            best, best_distance = c, own
+            for k in range(listed.shape[1]):
+                other = listed[c, k]
+                total = 0.0
+                for axis in range(3):
+                    dp = points[i, axis] - cluster_points[other, axis]
+                    dn = scale * (normals[i, axis] - cluster_normals[other, axis])
+                    total += dp * dp + dn * dn
+                if total < best_distance:
+                    best, best_distance = other, total
+            bound = reach[c] - np.sqrt(own)
+            out[i] = best if bound > 0 and best_distance <= bound * bound else -1
 
     @njit(parallel=True, cache=True)
     def _lattice_pieces(corners, faces, divisions, offsets, out):
@@ -216,6 +231,64 @@ if AVAILABLE:
             for axis in range(3):
                 point_sums[c, axis] += a * points[i, axis]
                 normal_sums[c, axis] += a * normals[i, axis]
+
+    @njit(cache=True)
+    def _grid_keys(local, cell, out):
+        # each point's grid cell as one key, x fastest, counted from the lowest cell of
+        # each axis; returns the cells per axis
+        low = np.full(3, np.iinfo(np.int64).max)
+        high = np.full(3, np.iinfo(np.int64).min)
+        for i in range(len(local)):
+            for axis in range(3):
+                c = np.int64(np.floor(local[i, axis] / cell))
+                low[axis] = min(low[axis], c)
+                high[axis] = max(high[axis], c)
+        extent = high - low + 1
+        for i in range(len(local)):
+            x = np.int64(np.floor(local[i, 0] / cell)) - low[0]
+            y = np.int64(np.floor(local[i, 1] / cell)) - low[1]
+            z = np.int64(np.floor(local[i, 2] / cell)) - low[2]
+            out[i] = x + extent[0] * (y + extent[1] * z)
+        return extent
+
+    @njit(cache=True)
+    def _dense_ranks(keys, size, out):
+        # rank of each key among the distinct keys in ascending order, through a table of
+        # all ``size`` possible keys; returns the count of distinct keys
+        seen = np.zeros(size, dtype=np.int32)
+        for i in range(len(keys)):
+            seen[keys[i]] = 1
+        count = 0
+        for k in range(size):
+            if seen[k]:
+                seen[k] = count
+                count += 1
+        for i in range(len(keys)):
+            out[i] = seen[keys[i]]
+        return count
+
+    @njit(cache=True)
+    def _split_by_side(cell_of, count, normals, areas, out):
+        # each cell split in two by the side its points face relative to the cell's
+        # area-weighted mean normal, the (cell, side) pairs numbered densely in order
+        mean = np.zeros((count, 3))
+        for i in range(len(cell_of)):
+            c = cell_of[i]
+            for axis in range(3):
+                mean[c, axis] += areas[i] * normals[i, axis]
+        occupied = np.zeros(2 * count, dtype=np.int64)
+        for i in range(len(cell_of)):
+            c = cell_of[i]
+            facing = normals[i, 0] * mean[c, 0] + normals[i, 1] * mean[c, 1] + normals[i, 2] * mean[c, 2]
+            out[i] = 2 * c + (1 if facing < 0 else 0)
+            occupied[out[i]] = 1
+        running = 0
+        for k in range(2 * count):
+            if occupied[k]:
+                occupied[k] = running
+                running += 1
+        for i in range(len(cell_of)):
+            out[i] = occupied[out[i]]
 
     @njit(cache=True)
     def _kept_counts(indptr, indices, moved, out):
@@ -350,27 +423,30 @@ def merge_rows(
     return out_indices, out_rows
 
 
-def beyond_half_gap(
+def nearest_listed(
     points: np.ndarray,
     normals: np.ndarray,
     scale: float,
     cluster_points: np.ndarray,
     cluster_normals: np.ndarray,
     cluster: np.ndarray,
-    gap: np.ndarray,
+    listed: np.ndarray,
+    reach: np.ndarray,
 ) -> np.ndarray:
-    """(p,) bool: pieces whose distance to their cluster in (position, scale * normal)
-    is at least half their cluster's ``gap`` (the distance to the nearest other cluster)."""
-    out = np.empty(len(points), dtype=np.bool_)
-    with _threads_for(len(points) * 4):
-        _beyond_half_gap(
+    """(p,) int64: each piece's nearest cluster in (position, scale * normal) among its own
+    cluster and the clusters ``listed`` (count, k) for it, where every cluster not listed is
+    at least ``reach`` (count,) from its own; -1 where that does not prove it nearest of all."""
+    out = np.empty(len(points), dtype=np.int64)
+    with _threads_for(len(points) * 4 * (1 + listed.shape[1])):
+        _nearest_listed(
             np.ascontiguousarray(points, dtype=np.float64),
             np.ascontiguousarray(normals, dtype=np.float64),
             float(scale),
             np.ascontiguousarray(cluster_points, dtype=np.float64),
             np.ascontiguousarray(cluster_normals, dtype=np.float64),
             np.ascontiguousarray(cluster, dtype=np.int64),
-            np.ascontiguousarray(gap, dtype=np.float64),
+            np.ascontiguousarray(listed, dtype=np.int64),
+            np.ascontiguousarray(reach, dtype=np.float64),
             out,
         )
     return out
@@ -411,3 +487,35 @@ def lattice_pieces(corners: np.ndarray, faces: np.ndarray, divisions: np.ndarray
             out,
         )
     return out
+
+
+# The table of all cells of a grid is used to number the occupied ones while it has at most
+# this many cells per point (the bunny's quadrature at n = 20000: 6.5); beyond, a sort.
+_DENSE_CELLS_PER_POINT = 8
+
+
+def grid_clusters(local: np.ndarray, normals: np.ndarray, areas: np.ndarray, cell: float) -> np.ndarray:
+    """(p,) int64 cluster of each point: its cell of a grid of side ``cell`` over ``local``
+    (p, 3), split in two by the side its normal faces relative to the cell's area-weighted
+    mean normal, numbered densely in the order of (cell key, side)."""
+    local = np.ascontiguousarray(local, dtype=np.float64)
+    keys = np.empty(len(local), dtype=np.int64)
+    extent = _grid_keys(local, float(cell), keys)
+    size = int(np.prod(extent))
+    cell_of = np.empty(len(local), dtype=np.int64)
+    if size <= _DENSE_CELLS_PER_POINT * len(local):
+        count = int(_dense_ranks(keys, size, cell_of))
+    else:
+        distinct, inverse = np.unique(keys, return_inverse=True)
+        cell_of[:] = inverse.ravel()
+        count = len(distinct)
+    out = np.empty(len(local), dtype=np.int64)
+    _split_by_side(
+        cell_of,
+        count,
+        np.ascontiguousarray(normals, dtype=np.float64),
+        np.ascontiguousarray(areas, dtype=np.float64),
+        out,
+    )
+    return out
+

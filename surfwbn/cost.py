@@ -16,6 +16,7 @@ recomputed. When a few samples have moved farther, only theirs are searched agai
 
 from __future__ import annotations
 
+import itertools
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -218,6 +219,11 @@ def _pairs_within(
     return _in_rows(sample, row, samples, quad_points, tree)
 
 
+# Below this many samples a search is by ball queries around each: 600 movers in the
+# bunny's table at n = 20000 in 6 ms against 12-22 ms, equal at about 2000.
+_FEW_MOVERS = 1000
+
+
 def _search_pairs(
     tree: cKDTree, labels: np.ndarray, search: float, trees: QuadTrees
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -229,9 +235,18 @@ def _search_pairs(
         pairs = tree.sparse_distance_matrix(quad_tree, search, output_type="ndarray")
         return labels[pairs["i"]], pairs["j"].astype(np.int64) + start
 
-    # the dual-tree search releases the GIL: one thread per slice, unless the samples are
-    # a few movers, whose search is shorter than starting the threads
-    if len(trees) > 1 and tree.n >= 1000:
+    def ball_slice(part: tuple[int, cKDTree]) -> tuple[np.ndarray, np.ndarray]:
+        start, quad_tree = part
+        found = quad_tree.query_ball_point(tree.data, search, return_sorted=False, workers=query_workers(tree.n))
+        counts = np.fromiter(map(len, found), dtype=np.int64, count=len(found))
+        rows = np.fromiter(itertools.chain.from_iterable(found), dtype=np.int64, count=int(counts.sum()))
+        return np.repeat(labels, counts), rows + start
+
+    if tree.n < _FEW_MOVERS:
+        # a few movers: one ball query each is faster than the dual-tree search
+        found = [ball_slice(part) for part in trees]
+    # the dual-tree search releases the GIL: one thread per slice
+    elif len(trees) > 1:
         with ThreadPoolExecutor(len(trees)) as pool:
             found = list(pool.map(search_slice, trees))
     else:

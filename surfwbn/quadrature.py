@@ -138,6 +138,8 @@ def square_grid_quadrature(m: int) -> Quadrature:
 def _cluster_by_grid(local: np.ndarray, normals: np.ndarray, areas: np.ndarray, cell: float) -> np.ndarray:
     # grid cells, each split in two by the side its pieces face relative to the cell's mean
     # normal: the two sides of a part thinner than a cell stay apart, smooth cells are whole
+    if _kernels.AVAILABLE:
+        return _kernels.grid_clusters(local, normals, areas, cell)
     cells = np.floor(local / cell).astype(np.int64)
     cells -= cells.min(axis=0)
     extent = cells.max(axis=0) + 1
@@ -226,6 +228,11 @@ def _merge(
 _CELLS_HIT = 0.88
 
 
+# Clusters each piece compares with its own in a Lloyd step: 8 left 0.8 % of the bunny's
+# pieces to a tree search at n = 20000 (6 left 7 %, 12 left 0.03 % but query longer).
+_LISTED_CLUSTERS = 7
+
+
 def _cluster_pieces(
     centroids: np.ndarray,
     areas: np.ndarray,
@@ -257,20 +264,23 @@ def _cluster_pieces(
     for _ in range(lloyd_steps):
         features = np.hstack([points, spacing * normals])
         tree = cKDTree(features)
-        # a piece nearer its own cluster than half the distance from that cluster to the
-        # next one has no nearer cluster (triangle inequality): only the others are searched
-        # (about half of them), with the assignment of a search of all but at exact ties
-        gap = tree.query(features, k=2, workers=query_workers())[0][:, 1]
         if _kernels.AVAILABLE:
-            beyond = _kernels.beyond_half_gap(
-                centroids, piece_normals, spacing, points, normals, cluster, gap
+            # each piece compares its own cluster with the clusters nearest to it; where
+            # the triangle inequality cannot rule out the others (under 1 % of the pieces)
+            # the tree is searched: the assignment of a search of all but at exact ties
+            distance, nearest = tree.query(features, k=_LISTED_CLUSTERS + 1, workers=query_workers())
+            cluster = _kernels.nearest_listed(
+                centroids, piece_normals, spacing, points, normals, cluster, nearest[:, 1:], distance[:, -1]
             )
+            search = np.flatnonzero(cluster < 0)
         else:
+            # a piece nearer its own cluster than half the distance from that cluster to
+            # the next one has no nearer cluster: only the others (about half) are searched
+            gap = tree.query(features, k=2, workers=query_workers())[0][:, 1]
             offset = np.hstack([centroids - points[cluster], spacing * (piece_normals - normals[cluster])])
-            beyond = np.einsum("ij,ij->i", offset, offset) >= (0.5 * gap[cluster]) ** 2
-        search = np.flatnonzero(beyond)
-        if len(search):
+            search = np.flatnonzero(np.einsum("ij,ij->i", offset, offset) >= (0.5 * gap[cluster]) ** 2)
             cluster = cluster.copy()
+        if len(search):
             wanted = np.hstack([centroids[search], spacing * piece_normals[search]])
             cluster[search] = tree.query(wanted, k=1, workers=query_workers())[1]
         points, mass, normals, cluster = _merge(centroids, areas, piece_normals, cluster)

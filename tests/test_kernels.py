@@ -105,7 +105,7 @@ def test_quadrature_lloyd_step_matches_the_numpy_code(spot, numpy_only):
     np.testing.assert_array_equal(compiled.masses, reference.masses)
 
 
-def test_pieces_within_half_the_gap_have_their_own_cluster_nearest():
+def test_listed_clusters_give_the_nearest_cluster_or_leave_the_piece_to_a_search():
     from scipy.spatial import cKDTree
 
     rng = np.random.default_rng(4)
@@ -119,16 +119,40 @@ def test_pieces_within_half_the_gap_have_their_own_cluster_nearest():
     scale = 0.05
     features = np.hstack([clusters, scale * cluster_normals])
     tree = cKDTree(features)
-    # each piece's own cluster: the nearest for most, a random one for some
     nearest = tree.query(np.hstack([pieces, scale * piece_normals]))[1]
+    # each piece's own cluster: the nearest for most, a random one for some
     own = np.where(rng.random(20000) < 0.8, nearest, own)
-    gap = tree.query(features, k=2)[0][:, 1]
-    beyond = _kernels.beyond_half_gap(pieces, piece_normals, scale, clusters, cluster_normals, own, gap)
-    # those not flagged keep their own cluster, which is the nearest; the flags are exact
-    assert np.all(nearest[~beyond] == own[~beyond])
-    offset = np.hstack([pieces - clusters[own], scale * (piece_normals - cluster_normals[own])])
-    np.testing.assert_array_equal(beyond, np.linalg.norm(offset, axis=1) >= 0.5 * gap[own])
-    assert 0.05 < (~beyond).mean() < 0.95
+    shares = []
+    for listed in (3, 8):
+        distance, neighbours = tree.query(features, k=listed + 1)
+        found = _kernels.nearest_listed(
+            pieces, piece_normals, scale, clusters, cluster_normals, own, neighbours[:, 1:], distance[:, -1]
+        )
+        decided = found >= 0
+        # every decision is the nearest cluster of all; the longer list decides more
+        np.testing.assert_array_equal(found[decided], nearest[decided])
+        shares.append(decided.mean())
+    assert 0.3 < shares[0] < shares[1]
+    assert shares[1] > 0.8
+    # a list that proves nothing decides nothing
+    none = _kernels.nearest_listed(
+        pieces, piece_normals, scale, clusters, cluster_normals, own, neighbours[:, 1:], np.zeros(400)
+    )
+    assert np.all(none == -1)
+
+
+def test_grid_clusters_match_the_numpy_code(spot, numpy_only):
+    from surfwbn.quadrature import _cluster_by_grid
+
+    pieces = refine(spot, 0.02)
+    normals = spot.face_normals[pieces.parent_face]
+    # a cell small enough that the grid has more cells than the table allows, and larger ones
+    for cell in (0.004, 0.03, 0.1):
+        compiled = _cluster_by_grid(pieces.centroids, normals, pieces.areas, cell)
+        reference = numpy_only(_cluster_by_grid, pieces.centroids, normals, pieces.areas, cell)
+        np.testing.assert_array_equal(compiled, reference)
+        # dense labels: every number from 0 to the count is used
+        assert np.array_equal(np.unique(compiled), np.arange(compiled.max() + 1))
 
 
 def test_refinement_matches_the_numpy_code(spot, numpy_only):
