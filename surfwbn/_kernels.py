@@ -179,22 +179,30 @@ if AVAILABLE:
         # each piece's nearest cluster in (position, scale * normal) among its own and the
         # clusters listed for its own, when that is provably its nearest of all: any cluster
         # not listed lies at least reach[c] from the piece's cluster c, so at least
-        # reach[c] - (distance to c) from the piece; -1 where the list cannot decide
+        # reach[c] - (distance to c) from the piece; -1 where the list cannot decide.
+        # Normals of width 0: positions alone
+        with_normals = normals.shape[1] > 0
         for i in prange(len(points)):
             c = cluster[i]
             own = 0.0
-            for axis in range(3):
+            for axis in range(points.shape[1]):
                 dp = points[i, axis] - cluster_points[c, axis]
-                dn = scale * (normals[i, axis] - cluster_normals[c, axis])
-                own += dp * dp + dn * dn
+                term = dp * dp
+                if with_normals:
+                    dn = scale * (normals[i, axis] - cluster_normals[c, axis])
+                    term += dn * dn
+                own += term
             best, best_distance = c, own
             for k in range(listed.shape[1]):
                 other = listed[c, k]
                 total = 0.0
-                for axis in range(3):
+                for axis in range(points.shape[1]):
                     dp = points[i, axis] - cluster_points[other, axis]
-                    dn = scale * (normals[i, axis] - cluster_normals[other, axis])
-                    total += dp * dp + dn * dn
+                    term = dp * dp
+                    if with_normals:
+                        dn = scale * (normals[i, axis] - cluster_normals[other, axis])
+                        term += dn * dn
+                    total += term
                 if total < best_distance:
                     best, best_distance = other, total
             bound = reach[c] - np.sqrt(own)
@@ -425,18 +433,21 @@ def merge_rows(
 
 def nearest_listed(
     points: np.ndarray,
-    normals: np.ndarray,
+    normals: np.ndarray | None,
     scale: float,
     cluster_points: np.ndarray,
-    cluster_normals: np.ndarray,
+    cluster_normals: np.ndarray | None,
     cluster: np.ndarray,
     listed: np.ndarray,
     reach: np.ndarray,
 ) -> np.ndarray:
-    """(p,) int64: each piece's nearest cluster in (position, scale * normal) among its own
-    cluster and the clusters ``listed`` (count, k) for it, where every cluster not listed is
-    at least ``reach`` (count,) from its own; -1 where that does not prove it nearest of all."""
+    """(p,) int64: each piece's nearest cluster in (position, scale * normal), or in position
+    where the normals are None, among its own cluster and the clusters ``listed`` (count, k)
+    for it, where every cluster not listed is at least ``reach`` (count,) from its own; -1
+    where that does not prove it nearest of all."""
     out = np.empty(len(points), dtype=np.int64)
+    if normals is None or cluster_normals is None:
+        normals, cluster_normals = np.empty((len(points), 0)), np.empty((len(cluster_points), 0))
     with _threads_for(len(points) * 4 * (1 + listed.shape[1])):
         _nearest_listed(
             np.ascontiguousarray(points, dtype=np.float64),

@@ -31,6 +31,7 @@ __all__ = [
     "quadrature_spacing",
     "cluster_sums",
     "voronoi_centroids",
+    "lloyd_steps",
     "PIECE_EDGE",
 ]
 
@@ -194,6 +195,69 @@ def voronoi_centroids(points: np.ndarray, quad_points: np.ndarray, quad_masses: 
         The centroids; a point whose cell holds no mass keeps its position.
     """
     _, owner = cKDTree(points).query(quad_points, k=1, workers=query_workers(len(quad_points)))
+    return _cell_centroids(points, owner, quad_points, quad_masses)
+
+
+# Neighbours a point's own cluster (or cell) is compared with in a Lloyd step: the bunny's
+# pieces at n = 20000 left 0.8 % to a tree search with 7 (6: 7 %; 11: 0.03 %, but a longer
+# query).
+_LISTED_CLUSTERS = 7
+
+
+def lloyd_steps(
+    points: np.ndarray,
+    quad_points: np.ndarray,
+    quad_masses: np.ndarray,
+    steps: int,
+    *,
+    held: np.ndarray | None = None,
+) -> np.ndarray:
+    """``steps`` Lloyd steps: each point moved to the mass centroid of its Voronoi cell in a
+    quadrature, as :func:`voronoi_centroids` repeated, optionally around points that stay.
+
+    From the second step on, each quadrature point's nearest point is looked for among the
+    one that owned it and that one's nearest neighbours, and searched for in the KD-tree only
+    where the triangle inequality cannot rule out the others (the same owners, but at exact
+    ties, for a fraction of the search).
+
+    Parameters
+    ----------
+    points : (n, d) float array
+    quad_points : (m, d) float array
+    quad_masses : (m,) float array
+    steps : int
+    held : (h, d) float array, optional
+        Points that own cells but do not move.
+
+    Returns
+    -------
+    (n, d) float array
+    """
+    moving = np.array(points, dtype=np.float64)
+    fixed = np.empty((0, moving.shape[1])) if held is None else np.asarray(held, dtype=np.float64)
+    owner = None
+    for _ in range(steps):
+        everyone = np.vstack([moving, fixed]) if len(fixed) else moving
+        tree = cKDTree(everyone)
+        if owner is None or not _kernels.AVAILABLE or len(everyone) <= _LISTED_CLUSTERS + 1:
+            owner = tree.query(quad_points, k=1, workers=query_workers(len(quad_points)))[1]
+        else:
+            distance, nearest = tree.query(everyone, k=_LISTED_CLUSTERS + 1, workers=query_workers(len(everyone)))
+            owner = _kernels.nearest_listed(
+                quad_points, None, 0.0, everyone, None, owner, nearest[:, 1:], distance[:, -1]
+            )
+            search = np.flatnonzero(owner < 0)
+            if len(search):
+                owner[search] = tree.query(quad_points[search], k=1, workers=query_workers(len(search)))[1]
+        moving = _cell_centroids(everyone, owner, quad_points, quad_masses)[: len(moving)]
+    return moving
+
+
+def _cell_centroids(
+    points: np.ndarray, owner: np.ndarray, quad_points: np.ndarray, quad_masses: np.ndarray
+) -> np.ndarray:
+    # each point's cell's mass centroid, given the owner of every quadrature point; a point
+    # whose cell holds no mass keeps its position
     mass = np.bincount(owner, weights=quad_masses, minlength=len(points))
     sums = cluster_sums(owner, quad_masses, quad_points, len(points))
     centroids = np.array(points, dtype=np.float64)
@@ -226,11 +290,6 @@ def _merge(
 # Of the grid cells a surface crosses, the share that holds a piece's centroid (the surface
 # clips the corners of the others): 0.87-0.89 on five meshes at two sizes, PIECE_EDGE 0.85.
 _CELLS_HIT = 0.88
-
-
-# Clusters each piece compares with its own in a Lloyd step: 8 left 0.8 % of the bunny's
-# pieces to a tree search at n = 20000 (6 left 7 %, 12 left 0.03 % but query longer).
-_LISTED_CLUSTERS = 7
 
 
 def _cluster_pieces(

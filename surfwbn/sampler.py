@@ -61,7 +61,7 @@ from .projection import (
     candidate_faces,
     project,
 )
-from .quadrature import Quadrature, quadrature_spacing, surface_quadrature, voronoi_centroids
+from .quadrature import Quadrature, lloyd_steps, quadrature_spacing, surface_quadrature, voronoi_centroids
 from .separation import separate
 from .surface import Surface, principal_frame, refine
 from .transport import sinkhorn
@@ -974,9 +974,7 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
 
     def stratified(masses: np.ndarray, count: int) -> np.ndarray:
         features = quad_features[_stratified_start(quadrature.points, masses, count, rng, parts)]
-        for _ in range(problem.config.lloyd_steps):
-            features = voronoi_centroids(features, quad_features, masses)
-        return features[:, :3]
+        return lloyd_steps(features, quad_features, masses, problem.config.lloyd_steps)[:, :3]
 
     counts = problem.spec.counts
     if problem.lines is not None:
@@ -1043,8 +1041,7 @@ def _start_with_lines(problem: SamplingProblem, masses: np.ndarray, rng: np.rand
     free = quadrature.points[
         _stratified_start(quadrature.points, np.where(band, 0.0, masses), problem.n - len(held), rng)
     ]
-    for _ in range(problem.config.lloyd_steps):
-        free = voronoi_centroids(np.vstack([free, held]), quadrature.points, masses)[: len(free)]
+    free = lloyd_steps(free, quadrature.points, masses, problem.config.lloyd_steps, held=held)
     return np.vstack([free, held])
 
 

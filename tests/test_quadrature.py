@@ -84,3 +84,22 @@ def test_square_surface_uses_the_grid():
     quadrature = surface_quadrature(unit_square(), 10000)
     assert quadrature.size == 10000
     np.testing.assert_allclose(quadrature.masses, 1e-4)
+
+
+@pytest.mark.parametrize("held_count", [0, 40])
+def test_lloyd_steps_are_repeated_voronoi_centroids(spot, held_count):
+    from surfwbn.quadrature import lloyd_steps, voronoi_centroids
+
+    quadrature = surface_quadrature(spot, 8000)
+    rng = np.random.default_rng(2)
+    start = quadrature.points[rng.choice(quadrature.size, 500, replace=False)]
+    moving, held = start[held_count:], start[:held_count]
+    expected = moving
+    for _ in range(4):
+        expected = voronoi_centroids(np.vstack([expected, held]), quadrature.points, quadrature.masses)[
+            : len(moving)
+        ]
+    found = lloyd_steps(moving, quadrature.points, quadrature.masses, 4, held=held if held_count else None)
+    np.testing.assert_allclose(found, expected, rtol=0, atol=1e-12)
+    # and they did move: the steps spread the random start
+    assert spacing_stats(found, spot.area).delta_avg > spacing_stats(moving, spot.area).delta_avg + 0.1
