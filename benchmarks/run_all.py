@@ -5,8 +5,10 @@ MeshLab, scaling in n, 100k samples on a 1M-face mesh, and the paper's Table II.
 
 Every case runs in a fresh process, so that its peak memory (resident set, above the
 process's baseline after imports) is its own; the compiled kernels are loaded from
-numba's cache by a warm-up call before the clock starts. surfwbn runs once; Open3D and
-point-cloud-utils report the fastest of three runs, MeshLab its one. Times are wall seconds on the
+numba's cache by a warm-up call before the clock starts. In the full peer comparison
+(``core``) and Table II (``classes``) surfwbn, Open3D and point-cloud-utils report the
+fastest of three runs, MeshLab its one; in ``scaling``, ``large`` and ``--quick`` surfwbn
+runs once (Open3D still three times). Times are wall seconds on the
 machine at hand and are always shown next to Open3D's ``sample_points_poisson_disk`` on
 the same mesh in the same run. Quality: nearest-neighbour distance over the hexagonal
 spacing d_hex = sqrt(2 A / (sqrt(3) N)) (delta_min, its 1st percentile, delta_avg) and the
@@ -144,18 +146,22 @@ def run_case(case: dict) -> dict:
         _peer(method, surface, 64)  # imports and first-call costs are not timed
     baseline = _peak_rss_mb()
     if method == "surfwbn":
-        stamps: list[float] = []
-        start = time.perf_counter()
         options = {"quad_ratio": case["quad_ratio"]} if "quad_ratio" in case else {}
-        result = surfwbn.sample(
-            surface,
-            case["counts"] if "counts" in case else case["n"],
-            seed=0,
-            callback=lambda state: stamps.append(time.perf_counter()),
-            **({"combos": case["combos"]} if "combos" in case else {}),
-            **options,
-        )
-        seconds = time.perf_counter() - start
+        seconds = np.inf
+        # the fastest of the case's runs (the same samples each time, same seed)
+        for _ in range(case.get("repeats", 1)):
+            run_stamps: list[float] = []
+            begin = time.perf_counter()
+            run = surfwbn.sample(
+                surface,
+                case["counts"] if "counts" in case else case["n"],
+                seed=0,
+                callback=lambda state, stamps=run_stamps: stamps.append(time.perf_counter()),
+                **({"combos": case["combos"]} if "combos" in case else {}),
+                **options,
+            )
+            if time.perf_counter() - begin < seconds:
+                seconds, start, stamps, result = time.perf_counter() - begin, begin, run_stamps, run
         points = result.points
         iterations = result.iterations
         # set-up: quadrature, projector and start, up to the first iteration's own time
@@ -213,7 +219,9 @@ def core_cases(quick: bool, bunny: Path | None) -> list[dict]:
         for n in (5000,) if quick else (1000, 5000, 20000):
             methods = ("surfwbn", "open3d") if quick else ("surfwbn", *PEERS)
             cases += [{"section": "core", "method": m, "mesh": str(bunny), "n": n} for m in methods]
-    return cases
+    # every method of the full comparison reports its fastest of three runs (MeshLab: one)
+    repeats = 1 if quick else 3
+    return [{**case, "repeats": repeats} if case["method"] == "surfwbn" else case for case in cases]
 
 
 def scaling_cases(quick: bool, bunny: Path) -> list[dict]:
@@ -238,6 +246,7 @@ def class_cases(quick: bool) -> list[dict]:
             "counts": [512] * k,
             "combos": "all" if k == 3 else "union",
             "quad_ratio": 1 / 16,
+            "repeats": 1 if quick else 3,
         }
         for k in ((2,) if quick else (2, 3, 7))
     ]

@@ -219,16 +219,17 @@ def _pairs_within(
     return _in_rows(sample, row, samples, quad_points, tree)
 
 
-# Below this many samples a search is by ball queries around each: 600 movers in the
-# bunny's table at n = 20000 in 6 ms against 12-22 ms, equal at about 2000.
+# Below this many movers a search is by ball queries around each: 600 movers in the
+# bunny's table at n = 20000 in 6 ms against 12-22 ms, equal at about 2000; for all 512
+# samples of a class the dual-tree search is faster (three classes 5 % slower by balls).
 _FEW_MOVERS = 1000
 
 
 def _search_pairs(
-    tree: cKDTree, labels: np.ndarray, search: float, trees: QuadTrees
+    tree: cKDTree, labels: np.ndarray, search: float, trees: QuadTrees, *, movers: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     # (sample, row) of every pair within ``search`` of the points of ``tree``, which are
-    # the samples ``labels``
+    # the samples ``labels`` (all of them, or the few that moved)
 
     def search_slice(part: tuple[int, cKDTree]) -> tuple[np.ndarray, np.ndarray]:
         start, quad_tree = part
@@ -242,8 +243,9 @@ def _search_pairs(
         rows = np.fromiter(itertools.chain.from_iterable(found), dtype=np.int64, count=int(counts.sum()))
         return np.repeat(labels, counts), rows + start
 
-    if tree.n < _FEW_MOVERS:
-        # a few movers: one ball query each is faster than the dual-tree search
+    if movers and tree.n < _FEW_MOVERS:
+        # a few movers among many samples: one ball query each is faster than the
+        # dual-tree search (not so for all the samples of a small class)
         found = [ball_slice(part) for part in trees]
     # the dual-tree search releases the GIL: one thread per slice
     elif len(trees) > 1:
@@ -350,7 +352,7 @@ def refreshed_table(
         return neighbour_table(samples, quad_points, radius, slack=slack, trees=trees)
     movers = np.flatnonzero(moved).astype(table.indices.dtype)
     found_sample, found_row = _search_pairs(
-        cKDTree(samples[movers]), movers, table.search_radius, trees or quad_trees(quad_points)
+        cKDTree(samples[movers]), movers, table.search_radius, trees or quad_trees(quad_points), movers=True
     )
     if _kernels.AVAILABLE:
         indptr, indices, rows = _merged_rows(table, moved, found_sample, found_row, samples, quad_points)

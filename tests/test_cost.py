@@ -129,6 +129,21 @@ def test_a_refreshed_table_searches_again_only_the_samples_that_moved_too_far(cl
     assert _pair_set(full) == _pair_set(neighbour_table(everyone, quad, radius, slack=slack))
 
 
+def test_movers_found_by_ball_queries_have_the_pairs_of_a_dual_tree_search(clouds, monkeypatch):
+    from scipy.spatial import cKDTree
+
+    samples, quad = clouds
+    trees = quad_trees(quad, 2)
+    movers = np.array([3, 50, 51, 120, 200], dtype=np.int32)
+    tree = cKDTree(samples[movers])
+    by_ball = cost_module._search_pairs(tree, movers, 0.12, trees, movers=True)
+    monkeypatch.setattr(cost_module, "_FEW_MOVERS", 0)
+    by_dual_tree = cost_module._search_pairs(tree, movers, 0.12, trees, movers=True)
+    pairs = set(zip(*by_ball, strict=True))
+    assert pairs and pairs == set(zip(*by_dual_tree, strict=True))
+    assert len(pairs) == len(by_ball[0])  # no pair twice
+
+
 def test_first_guess_of_the_count_follows_the_density():
     assert neighbour_count(1.0, 10.0) == int(np.ceil(2.0 * np.pi * 10))
     assert neighbour_count(1e-3, 1.0) == 8
