@@ -134,7 +134,7 @@ def test_movers_found_by_ball_queries_have_the_pairs_of_a_dual_tree_search(cloud
 
     samples, quad = clouds
     trees = quad_trees(quad, 2)
-    movers = np.array([3, 50, 51, 120, 200], dtype=np.int32)
+    movers = np.array([3, 50, 51, 120, 199], dtype=np.int32)
     tree = cKDTree(samples[movers])
     by_ball = cost_module._search_pairs(tree, movers, 0.12, trees, movers=True)
     monkeypatch.setattr(cost_module, "_FEW_MOVERS", 0)
