@@ -28,6 +28,10 @@ try:  # pragma: no cover - exercised by whichever branch the install has
         # OpenMP or numba's own work queue before TBB: an old system TBB is tried and
         # refused with a warning on stderr at the first parallel loop
         numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
+    # OpenMP's threads sleep between compiled loops instead of spinning, which took a core
+    # from the KD-tree searches and sparse products in between (bunny at n = 20000: 2.64 s
+    # against 2.87 s, means of twelve runs); read when OpenMP starts, unless already set
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 except ImportError:
     numba = None
     AVAILABLE = False
