@@ -178,35 +178,33 @@ if AVAILABLE:
             out[place[r]] = sample[p]
             place[r] += 1
 
+    @njit(cache=True, inline="always")
+    def _feature_distance(points, normals, scale, i, cluster_points, cluster_normals, c):
+        # squared distance of piece i to cluster c in (position, scale * normal), or in
+        # position where the normals have width 0
+        total = 0.0
+        for axis in range(points.shape[1]):
+            dp = points[i, axis] - cluster_points[c, axis]
+            term = dp * dp
+            if normals.shape[1] > 0:
+                dn = scale * (normals[i, axis] - cluster_normals[c, axis])
+                term += dn * dn
+            total += term
+        return total
+
     @njit(parallel=True, cache=True)
     def _nearest_listed(points, normals, scale, cluster_points, cluster_normals, cluster, listed, reach, out):
         # each piece's nearest cluster in (position, scale * normal) among its own and the
         # clusters listed for its own, when that is provably its nearest of all: any cluster
         # not listed lies at least reach[c] from the piece's cluster c, so at least
-        # reach[c] - (distance to c) from the piece; -1 where the list cannot decide.
-        # Normals of width 0: positions alone
-        with_normals = normals.shape[1] > 0
+        # reach[c] - (distance to c) from the piece; -1 where the list cannot decide
         for i in prange(len(points)):
             c = cluster[i]
-            own = 0.0
-            for axis in range(points.shape[1]):
-                dp = points[i, axis] - cluster_points[c, axis]
-                term = dp * dp
-                if with_normals:
-                    dn = scale * (normals[i, axis] - cluster_normals[c, axis])
-                    term += dn * dn
-                own += term
+            own = _feature_distance(points, normals, scale, i, cluster_points, cluster_normals, c)
             best, best_distance = c, own
             for k in range(listed.shape[1]):
                 other = listed[c, k]
-                total = 0.0
-                for axis in range(points.shape[1]):
-                    dp = points[i, axis] - cluster_points[other, axis]
-                    term = dp * dp
-                    if with_normals:
-                        dn = scale * (normals[i, axis] - cluster_normals[other, axis])
-                        term += dn * dn
-                    total += term
+                total = _feature_distance(points, normals, scale, i, cluster_points, cluster_normals, other)
                 if total < best_distance:
                     best, best_distance = other, total
             bound = reach[c] - np.sqrt(own)
