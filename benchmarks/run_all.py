@@ -160,8 +160,9 @@ def run_case(case: dict) -> dict:
                 **({"combos": case["combos"]} if "combos" in case else {}),
                 **options,
             )
-            if time.perf_counter() - begin < seconds:
-                seconds, start, stamps, result = time.perf_counter() - begin, begin, run_stamps, run
+            elapsed = time.perf_counter() - begin
+            if elapsed < seconds:
+                seconds, start, stamps, result = elapsed, begin, run_stamps, run
         points = result.points
         iterations = result.iterations
         # set-up: quadrature, projector and start, up to the first iteration's own time

@@ -199,7 +199,7 @@ def voronoi_centroids(points: np.ndarray, quad_points: np.ndarray, quad_masses: 
 
 
 # Neighbours a point's own cluster (or cell) is compared with in a Lloyd step: the bunny's
-# pieces at n = 20000 left 0.8 % to a tree search with 7 (6: 7 %; 11: 0.03 %, but a longer
+# pieces at n = 20000 left 0.8 % to a tree search with 7 (5: 7 %; 11: 0.03 %, but a longer
 # query).
 _LISTED_CLUSTERS = 7
 
@@ -323,7 +323,7 @@ def _cluster_pieces(
     for _ in range(lloyd_steps):
         features = np.hstack([points, spacing * normals])
         tree = cKDTree(features)
-        if _kernels.AVAILABLE:
+        if _kernels.AVAILABLE and len(points) > _LISTED_CLUSTERS + 1:
             # each piece compares its own cluster with the clusters nearest to it; where
             # the triangle inequality cannot rule out the others (under 1 % of the pieces)
             # the tree is searched: the assignment of a search of all but at exact ties
