@@ -531,4 +531,3 @@ def grid_clusters(local: np.ndarray, normals: np.ndarray, areas: np.ndarray, cel
         out,
     )
     return out
-

@@ -238,7 +238,9 @@ def _search_pairs(
 
     def ball_slice(part: tuple[int, cKDTree]) -> tuple[np.ndarray, np.ndarray]:
         start, quad_tree = part
-        found = quad_tree.query_ball_point(tree.data, search, return_sorted=False, workers=query_workers(tree.n))
+        found = quad_tree.query_ball_point(
+            tree.data, search, return_sorted=False, workers=query_workers(tree.n)
+        )
         counts = np.fromiter(map(len, found), dtype=np.int64, count=len(found))
         rows = np.fromiter(itertools.chain.from_iterable(found), dtype=np.int64, count=int(counts.sum()))
         return np.repeat(labels, counts), rows + start

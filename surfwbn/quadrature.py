@@ -242,7 +242,9 @@ def lloyd_steps(
         if owner is None or not _kernels.AVAILABLE or len(everyone) <= _LISTED_CLUSTERS + 1:
             owner = tree.query(quad_points, k=1, workers=query_workers(len(quad_points)))[1]
         else:
-            distance, nearest = tree.query(everyone, k=_LISTED_CLUSTERS + 1, workers=query_workers(len(everyone)))
+            distance, nearest = tree.query(
+                everyone, k=_LISTED_CLUSTERS + 1, workers=query_workers(len(everyone))
+            )
             owner = _kernels.nearest_listed(
                 quad_points, None, 0.0, everyone, None, owner, nearest[:, 1:], distance[:, -1]
             )
