@@ -39,6 +39,7 @@ except ImportError:
 __all__ = [
     "AVAILABLE",
     "pair_dot",
+    "bend_series",
     "quad_ctransform",
     "closest_on_candidates",
     "rows_in_order",
@@ -49,6 +50,12 @@ __all__ = [
     "lattice_pieces",
     "grid_clusters",
 ]
+
+
+#: (asin(s) / s)^2 = 1 + sum_k BEND_SERIES[k - 1] u^k, u = s^2, to u^5: the coefficients
+#: 2^(2n - 1) / (n^2 binomial(2n, n)), n = k + 1; 2e-5 from the exact value at u = 1/4
+#: (normals 60 degrees apart), closer below
+BEND_SERIES = (1 / 3, 8 / 45, 4 / 35, 512 / 6300, 2048 / 33264)
 
 
 if AVAILABLE:
@@ -67,6 +74,13 @@ if AVAILABLE:
                     out[p] = dx * dx + dy * dy + dz * dz
                 else:
                     out[p] = samples[k, 0] * qx + samples[k, 1] * qy + samples[k, 2] * qz
+
+    @njit(parallel=True, cache=True)
+    def _bend_series(cosine, out):
+        c1, c2, c3, c4, c5 = BEND_SERIES
+        for p in prange(len(cosine)):
+            u = max(0.5 * (1.0 - cosine[p]), 0.0)
+            out[p] = 1.0 + u * (c1 + u * (c2 + u * (c3 + u * (c4 + u * c5))))
 
     @njit(parallel=True, cache=True)
     def _ctransform_logits(cost_over_eps, f_over_eps, indptr, indices, shifted, row_max):
@@ -362,6 +376,18 @@ def pair_dot(indptr, indices, samples, quads, *, difference: bool) -> np.ndarray
     quads = np.ascontiguousarray(quads, dtype=np.float32)
     with _threads_for(len(indices)):
         _pair_dot(indptr, indices, samples, quads, bool(difference), out)
+    return out
+
+
+def bend_series(cosine: np.ndarray) -> np.ndarray:
+    """The series of :data:`BEND_SERIES` at u = (1 - cosine) / 2 of each float32 cosine, in one pass.
+
+    Good where the cosine is at least 1/2; an arcsine in the loop, even in a branch not
+    taken, made the whole loop ten times slower.
+    """
+    out = np.empty(len(cosine), dtype=np.float32)
+    with _threads_for(len(cosine)):
+        _bend_series(np.ascontiguousarray(cosine, dtype=np.float32), out)
     return out
 
 

@@ -37,6 +37,7 @@ __all__ = [
     "QuadTrees",
     "euclidean_cost",
     "crease_factor",
+    "bend_factor",
     "crease_corrected_cost",
 ]
 
@@ -483,21 +484,66 @@ def crease_factor(cos_angle: np.ndarray, *, cap: float = 2.0) -> np.ndarray:
     return (2.0 / (1.0 + np.maximum(cos_angle, floor))).astype(cos_angle.dtype, copy=False)
 
 
+def bend_factor(cos_angle: np.ndarray) -> np.ndarray:
+    r"""Squared ratio of a circular arc to its chord, from the angle between its end normals.
+
+    Two points a turn theta apart on a circle (their normals differ by theta) are
+    ``2 R sin(theta / 2)`` apart in space and ``R theta`` apart along the circle:
+
+    .. math::
+
+        b(\theta) = \left(\frac{\theta / 2}{\sin(\theta / 2)}\right)^2,
+        \qquad b(0) = 1, \; b(\pi / 2) = 1.23, \; b(\pi) = \pi^2 / 4 = 2.47,
+
+    whatever the radius. Where a surface bends smoothly within the kernel's reach (a leg,
+    an ear, a coarse mesh's facets standing for a rounded part) this is the path along it;
+    across a sharp crease it is short of :func:`crease_factor` (1.23 against 2 at a right
+    angle), which the feature lines (:mod:`surfwbn.features`) handle. Between the two sides
+    of a thin part (opposite normals) it is 2.47.
+
+    Parameters
+    ----------
+    cos_angle : float array
+        Cosine of the angle between the two normals.
+
+    Returns
+    -------
+    float array
+        b, same shape and dtype.
+    """
+    # u = sin^2(theta / 2) = (1 - cos theta) / 2: a series where the normals are less than
+    # 60 degrees apart (most pairs), the arcsine beyond
+    shape = np.shape(cos_angle)
+    cosine = np.asarray(cos_angle).reshape(-1)
+    if _kernels.AVAILABLE and cosine.dtype == np.float32:
+        factor = _kernels.bend_series(cosine)
+    else:
+        u = np.clip(0.5 * (1.0 - cosine), 0.0, None)
+        factor = np.polynomial.polynomial.polyval(u, (1.0, *_kernels.BEND_SERIES)).astype(cosine.dtype)
+    wide = np.flatnonzero(cosine < 0.5)
+    half_sine = np.sqrt(np.clip(0.5 * (1.0 - cosine[wide]), 0.0, 1.0))
+    factor[wide] = (np.arcsin(half_sine) / half_sine) ** 2
+    return factor.reshape(shape)
+
+
 def crease_corrected_cost(
     cost: SparseCost,
     sample_normals: np.ndarray,
     quad_normals: np.ndarray,
     *,
     exempt: np.ndarray | None = None,
+    sharp: np.ndarray | None = None,
 ) -> SparseCost:
     """Stretch squared chord lengths towards squared distances along the surface.
 
-    Across a sharp crease, or between the two sides of a thin part, the straight-line
-    distance is shorter than the distance along the surface, so samples on either side
-    crowd together in space. Each squared distance is multiplied by :func:`crease_factor`
-    of the angle between the sample's and the quadrature point's normals: exact for points
-    placed symmetrically about a sharp crease, 1 + theta^2 / 4 + O(theta^4) on smooth parts
-    (where theta, and so the change, is small).
+    Where the surface bends within the kernel's reach, or between the two sides of a thin
+    part, the straight-line distance is shorter than the distance along the surface, so
+    samples on either side crowd together in space. Each squared distance is multiplied
+    by :func:`bend_factor` of the angle between the sample's and the quadrature point's
+    normals: exact for points on a circular arc, 1 + theta^2 / 12 + O(theta^4) where the
+    surface is nearly flat. Beside a sharp crease (``sharp``: the quadrature points near a
+    feature line) the pairs take :func:`crease_factor` instead, exact for points placed
+    symmetrically about the crease (2 at a right angle against the arc's 1.23).
 
     Parameters
     ----------
@@ -509,6 +555,8 @@ def crease_corrected_cost(
         Unit normals at the quadrature points.
     exempt : (n,) bool array, optional
         Samples whose costs stay unstretched (samples on a sharp crease itself).
+    sharp : (m,) bool array, optional
+        Quadrature points beside a sharp crease, whose pairs take the crease's factor.
 
     Returns
     -------
@@ -517,7 +565,10 @@ def crease_corrected_cost(
     cosine = _pair_dot(
         cost.table, sample_normals.astype(np.float32), quad_normals.astype(np.float32), difference=False
     )
-    factor = crease_factor(cosine)
+    factor = bend_factor(cosine)
+    if sharp is not None and sharp.any():
+        beside = sharp[cost.table.rows]
+        factor[beside] = crease_factor(cosine[beside])
     if exempt is not None and exempt.any():
         factor[exempt[cost.table.indices]] = 1.0
     return SparseCost(table=cost.table, cost=cost.cost * factor, radius=cost.radius)

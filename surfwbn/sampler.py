@@ -146,10 +146,11 @@ class SamplerConfig:
         before the first entropic iteration.
     crease_correction : bool
         Stretch squared distances by the angle between normals
-        (:func:`~surfwbn.cost.crease_corrected_cost`), so that samples do not crowd at
-        sharp creases and on the two sides of thin parts (an approximation of distances
-        along the surface within the kernel's reach). Euclidean metric only: the
-        geodesic metric measures those distances.
+        (:func:`~surfwbn.cost.crease_corrected_cost`: an arc's length over its chord, a
+        sharp crease's beside feature lines), so that samples do not crowd where the
+        surface bends within the kernel's reach, at sharp creases and on the two sides of
+        thin parts (an approximation of distances along the surface). Euclidean metric
+        only: the geodesic metric measures those distances.
     metric : {"euclidean", "geodesic"}
         Distance of the cost: the straight line (with the crease correction), or the
         distance along the surface of a triangle mesh (:mod:`surfwbn.geodesic`), which
@@ -168,14 +169,22 @@ class SamplerConfig:
         apart. One class of uniform density, the Euclidean metric, meshes only. None:
         no feature lines.
     min_distance : float or None
-        After the last iteration, pairs of samples closer than this many hexagonal
-        spacings sqrt(2 A / (sqrt(3) N)) are pushed apart along the surface
+        After the last iteration (and each from ``separate_from`` on), pairs of samples
+        closer than this many hexagonal spacings sqrt(2 A / (sqrt(3) N)) are pushed apart along the surface
         (:func:`surfwbn.separation.separate`); samples on feature lines stay, and with
         the geodesic metric pairs on the two sides of a thin gap or on separate parts
         too.
         Uniform targets only (one class or several of one target). None: the
         transport's own spacing (as in Table I, whose clumping at large eps this would
         hide).
+    separate_from : int or None
+        With ``min_distance``, the close pairs are pushed apart after every iteration
+        from this one on, not only after the last: the next plans then spread the
+        capacity again around the pushed samples. Pushed once at the end, the samples that
+        face each other across the cow's parts thinner than a spacing (200 of 5000) left
+        holes and crowds beside them (capacity cv 0.058 against 0.047 before the push);
+        pushed after the eighth iteration on, 0.052 (from the fourth, the same; from the
+        twelfth, 0.053). None: after the last only.
     """
 
     eps: float | None = None
@@ -195,6 +204,7 @@ class SamplerConfig:
     projection: str = "auto"
     feature_angle: float | None = 60.0
     min_distance: float | None = 0.7
+    separate_from: int | None = 8
 
     def __post_init__(self) -> None:
         if self.metric not in METRICS:
@@ -229,6 +239,8 @@ class SamplerConfig:
             raise ValueError(
                 f"min_distance must lie in (0, 1) spacings or be None, got {self.min_distance!r}"
             )
+        if self.separate_from is not None:
+            positive_int(self.separate_from, "separate_from")
         if self.feature_angle is not None and not 0 < float(self.feature_angle) < 180:
             raise ValueError(
                 f"feature_angle must lie in (0, 180) degrees or be None, got {self.feature_angle!r}"
@@ -316,6 +328,9 @@ class SamplingProblem:
     line_branch : int array or None
         The branch of the lines (``lines.branch_pieces``) each sample of ``on_lines``
         keeps to.
+    beside_lines : (m,) bool array or None
+        The quadrature points within a cost's cut-off radius of the lines, whose pairs
+        take the sharp crease's correction (:func:`~surfwbn.cost.crease_corrected_cost`).
     """
 
     surface: Surface | PointSurface
@@ -333,6 +348,7 @@ class SamplingProblem:
     on_lines: np.ndarray | None = field(default=None, repr=False)
     at_corners: np.ndarray | None = field(default=None, repr=False)
     line_branch: np.ndarray | None = field(default=None, repr=False)
+    beside_lines: np.ndarray | None = field(default=None, repr=False)
 
     @functools.cached_property
     def uniform_target(self) -> bool:
@@ -399,6 +415,9 @@ class SamplerState:
         Candidate faces of each sample's closest-point search, reused while the sample
         stays near ``candidate_anchors``, where they were found (meshes only).
     candidate_anchors : (N, 3) float array or None
+    separated : int
+        Samples that the separation after this iteration pushed (see
+        ``SamplerConfig.separate_from``).
     """
 
     points: np.ndarray
@@ -415,6 +434,7 @@ class SamplerState:
     previous_points: np.ndarray | None = None
     candidates: np.ndarray | None = field(default=None, repr=False)
     candidate_anchors: np.ndarray | None = field(default=None, repr=False)
+    separated: int = 0
 
 
 @dataclass(frozen=True)
@@ -725,6 +745,10 @@ def prepare(
         and _is_uniform(class_masses[0], quadrature)
     ):
         lines, on_lines, at_corners, line_branch = _feature_samples(surface, n, config.feature_angle)
+    beside_lines = None
+    if lines is not None:
+        reach = max(measure.radius for measure in measures)
+        beside_lines = project_onto_lines(lines, quadrature.points).distance <= reach
     return SamplingProblem(
         surface=surface,
         quadrature=quadrature,
@@ -741,6 +765,7 @@ def prepare(
         on_lines=on_lines,
         at_corners=at_corners,
         line_branch=line_branch,
+        beside_lines=beside_lines,
     )
 
 
@@ -1167,8 +1192,9 @@ def _measure_update(
         # a sample on a feature line is as far from a point of either face through space as
         # along the surface
         exempt = None if problem.held is None else problem.held[measure.samples]
+        sharp = None if problem.beside_lines is None else problem.beside_lines[measure.quad_index]
         cost = crease_corrected_cost(
-            cost, sample_normals, quadrature.normals[measure.quad_index], exempt=exempt
+            cost, sample_normals, quadrature.normals[measure.quad_index], exempt=exempt, sharp=sharp
         )
     plan = sinkhorn(
         cost,
@@ -1253,7 +1279,7 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
     converged = len(recent) > _STEADY and bool(
         np.all(np.abs(np.diff(recent)) <= config.tol * np.abs(recent[1:]))
     )
-    return SamplerState(
+    next_state = SamplerState(
         points=projection.points,
         face_index=projection.face_index,
         normals=projection.normals,
@@ -1269,6 +1295,10 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
         candidates=projection.candidates,
         candidate_anchors=projection.candidate_anchors,
     )
+    if config.separate_from is not None and next_state.iteration >= config.separate_from:
+        next_state, separated = separate_close_pairs(problem, next_state)
+        next_state = dataclasses.replace(next_state, separated=separated)
+    return next_state
 
 
 def desired_centroids(
@@ -1346,13 +1376,14 @@ def sample_surface(
         )
         if callback is not None:
             callback(state)
+    # nothing left to push when the last iteration's separation ran
     state, separated = separate_close_pairs(problem, state)
     return result_from_state(
         problem,
         state,
         seed=seed if isinstance(seed, int) else None,
         seconds=time.perf_counter() - start,
-        separated=separated,
+        separated=separated or state.separated,
     )
 
 

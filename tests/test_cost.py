@@ -4,6 +4,7 @@ import pytest
 from surfwbn import _kernels
 from surfwbn import cost as cost_module
 from surfwbn.cost import (
+    bend_factor,
     crease_corrected_cost,
     crease_factor,
     euclidean_cost,
@@ -159,13 +160,44 @@ def test_crease_factor_is_path_over_chord_squared():
     np.testing.assert_allclose(crease_factor(np.cos(theta), cap=4.0), np.minimum((2 * a / chord) ** 2, 4.0))
 
 
-def test_crease_correction_on_a_right_angle():
-    # the quadrature point is on the other face of a 90-degree crease along the x axis
+def test_bend_factor_is_arc_over_chord_squared():
+    # points on a circle of radius r whose normals differ by theta: arc r theta, chord 2 r sin(theta / 2)
+    theta = np.array([0.0, 1e-4, 0.3, 1.2, np.pi / 2, 2 * np.pi / 3, 0.9 * np.pi, np.pi])
+    r = 0.7
+    arc, chord = r * theta, 2 * r * np.sin(theta / 2)
+    expected = np.divide(arc, chord, out=np.ones_like(theta), where=chord > 0) ** 2
+    # a series below 60 degrees (2e-5 off at 60), the arcsine beyond, on both paths
+    np.testing.assert_allclose(bend_factor(np.cos(theta)), expected, rtol=3e-5)
+    np.testing.assert_allclose(bend_factor(np.cos(theta).astype(np.float32)), expected, rtol=3e-5)
+    dense = np.linspace(0.0, np.pi, 2001)
+    exact = np.divide(dense / 2, np.sin(dense / 2), out=np.ones_like(dense), where=dense > 0) ** 2
+    np.testing.assert_allclose(bend_factor(np.cos(dense).astype(np.float32)), exact, rtol=3e-5)
+
+
+def test_crease_correction_gives_squared_arc_lengths_on_a_cylinder():
+    # a sample and quadrature points on a cylinder of radius 0.5 about the x axis, normals
+    # pointing out: the corrected cost is the squared distance round the cylinder
+    radius = 0.5
+    angles = np.array([0.2, 1.0, np.pi / 2, 2.5])
+    samples = np.array([[0.0, 0.0, radius]])
+    normals = np.array([[0.0, 0.0, 1.0]])
+    quad_normals = np.stack([np.zeros_like(angles), np.sin(angles), np.cos(angles)], axis=1)
+    table = neighbour_table(samples, radius * quad_normals, np.inf)
+    cost = euclidean_cost(table, samples, radius * quad_normals, np.inf)
+    corrected = crease_corrected_cost(cost, normals, quad_normals)
+    order = np.argsort(table.indices)
+    np.testing.assert_allclose(corrected.cost[order], (radius * angles) ** 2, rtol=1e-5)
+
+
+def test_crease_correction_beside_a_sharp_crease():
+    # the quadrature point is on the other face of a 90-degree crease along the x axis;
+    # marked as beside a sharp crease it takes the path over the crease, else the arc's
     samples = np.array([[0.0, 0.5, 0.0]])  # on the face z = 0 (normal +z)
     quad = np.array([[0.0, 0.0, -0.5], [0.0, 0.9, 0.0]])  # on the face y = 0 (normal -y), same face
     table = neighbour_table(samples, quad, np.inf)
     cost = euclidean_cost(table, samples, quad, np.inf)
-    corrected = crease_corrected_cost(
-        cost, np.array([[0.0, 0.0, 1.0]]), np.array([[0, -1.0, 0], [0, 0, 1.0]])
-    )
-    np.testing.assert_allclose(corrected.cost, [1.0, 0.16], rtol=1e-6)  # path 0.5 + 0.5; flat 0.4
+    normals, quad_normals = np.array([[0.0, 0.0, 1.0]]), np.array([[0, -1.0, 0], [0, 0, 1.0]])
+    sharp = crease_corrected_cost(cost, normals, quad_normals, sharp=np.array([True, True]))
+    np.testing.assert_allclose(sharp.cost, [1.0, 0.16], rtol=1e-6)  # path 0.5 + 0.5; flat 0.4
+    bent = crease_corrected_cost(cost, normals, quad_normals, sharp=np.array([False, True]))
+    np.testing.assert_allclose(bent.cost, [0.5 * np.pi**2 / 8, 0.16], rtol=3e-5)  # a quarter circle
