@@ -747,8 +747,7 @@ def prepare(
         lines, on_lines, at_corners, line_branch = _feature_samples(surface, n, config.feature_angle)
     beside_lines = None
     if lines is not None:
-        reach = max(measure.radius for measure in measures)
-        beside_lines = project_onto_lines(lines, quadrature.points).distance <= reach
+        beside_lines = _beside_lines(lines, quadrature.points, max(measure.radius for measure in measures))
     return SamplingProblem(
         surface=surface,
         quadrature=quadrature,
@@ -767,6 +766,19 @@ def prepare(
         line_branch=line_branch,
         beside_lines=beside_lines,
     )
+
+
+def _beside_lines(lines: FeatureLines, points: np.ndarray, reach: float) -> np.ndarray:
+    # (m,) bool: the points within ``reach`` of the lines; a point that near a piece is
+    # within reach plus half the longest piece of its midpoint, which the lines' tree holds,
+    # and only those few are projected
+    half_piece = 0.5 * float(np.linalg.norm(lines.ends - lines.starts, axis=1).max())
+    near_midpoint = np.isfinite(lines.tree.query(points, distance_upper_bound=reach + half_piece)[0])
+    beside = np.zeros(len(points), dtype=bool)
+    candidates = np.flatnonzero(near_midpoint)
+    if len(candidates):
+        beside[candidates] = project_onto_lines(lines, points[candidates]).distance <= reach
+    return beside
 
 
 def _is_uniform(masses: np.ndarray, quadrature: Quadrature) -> bool:

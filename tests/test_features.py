@@ -139,6 +139,18 @@ def test_lines_only_for_one_uniform_class(box):
             SamplerConfig(feature_angle=angle)
 
 
+def test_quadrature_beside_the_lines_is_within_the_cost_radius_of_the_box_edges(box):
+    # the quadrature points whose pairs take the sharp crease's correction: those within a
+    # cost's cut-off radius of the lines, which here are the box's edges
+    problem = prepare(box, 600)
+    reach = max(measure.radius for measure in problem.measures)
+    distance = _distance_to_box_edges(problem.quadrature.points)
+    assert problem.beside_lines.shape == (problem.quadrature.size,)
+    assert 0.1 < problem.beside_lines.mean() < 0.9
+    np.testing.assert_array_equal(problem.beside_lines, distance <= reach)
+    assert prepare(box, 600, SamplerConfig(feature_angle=None)).beside_lines is None
+
+
 def test_command_line_reports_the_feature_samples(tmp_path, box, capsys):
     from data_gen.meshes import write_mesh
     from surfwbn.cli import main
