@@ -169,22 +169,22 @@ class SamplerConfig:
         apart. One class of uniform density, the Euclidean metric, meshes only. None:
         no feature lines.
     min_distance : float or None
-        After the last iteration (and each from ``separate_from`` on), pairs of samples
-        closer than this many hexagonal spacings sqrt(2 A / (sqrt(3) N)) are pushed apart along the surface
-        (:func:`surfwbn.separation.separate`); samples on feature lines stay, and with
-        the geodesic metric pairs on the two sides of a thin gap or on separate parts
-        too.
-        Uniform targets only (one class or several of one target). None: the
-        transport's own spacing (as in Table I, whose clumping at large eps this would
-        hide).
-    separate_from : int or None
-        With ``min_distance``, the close pairs are pushed apart after every iteration
-        from this one on, not only after the last: the next plans then spread the
-        capacity again around the pushed samples. Pushed once at the end, the samples that
-        face each other across the cow's parts thinner than a spacing (200 of 5000) left
-        holes and crowds beside them (capacity cv 0.058 against 0.047 before the push);
-        pushed after the eighth iteration on, 0.052 (from the fourth, the same; from the
-        twelfth, 0.053). None: after the last only.
+        After the last iteration (and each of the ``separate_last`` before), pairs of
+        samples closer than this many hexagonal spacings sqrt(2 A / (sqrt(3) N)) are pushed
+        apart along the surface (:func:`surfwbn.separation.separate`); samples on feature
+        lines stay, and with the geodesic metric pairs on the two sides of a thin gap or
+        on separate parts too. Uniform targets only (one class or several of one target).
+        None: the transport's own spacing (as in Table I, whose clumping at large eps this
+        would hide).
+    separate_last : int
+        With ``min_distance``, the close pairs are pushed apart after each of the last
+        this many iterations up to the iteration cap, not only after the last: the next
+        plans then spread the capacity again around the pushed samples. Pushed once at the
+        end, the samples that face each other across the cow's parts thinner than a
+        spacing (230 of 5000) left holes and crowds beside them (capacity cv 0.057 against
+        0.043 before the push, where delta_p01 was 0.50); pushed after each of the last 8
+        of 16 iterations, 0.049 (the last 12: the same; the last 4: 0.051). 0: after the
+        last only.
     """
 
     eps: float | None = None
@@ -204,7 +204,7 @@ class SamplerConfig:
     projection: str = "auto"
     feature_angle: float | None = 60.0
     min_distance: float | None = 0.7
-    separate_from: int | None = 8
+    separate_last: int = 8
 
     def __post_init__(self) -> None:
         if self.metric not in METRICS:
@@ -239,8 +239,12 @@ class SamplerConfig:
             raise ValueError(
                 f"min_distance must lie in (0, 1) spacings or be None, got {self.min_distance!r}"
             )
-        if self.separate_from is not None:
-            positive_int(self.separate_from, "separate_from")
+        if (
+            isinstance(self.separate_last, bool)
+            or not isinstance(self.separate_last, int)
+            or self.separate_last < 0
+        ):
+            raise ValueError(f"separate_last must be a non-negative integer, got {self.separate_last!r}")
         if self.feature_angle is not None and not 0 < float(self.feature_angle) < 180:
             raise ValueError(
                 f"feature_angle must lie in (0, 180) degrees or be None, got {self.feature_angle!r}"
@@ -417,7 +421,7 @@ class SamplerState:
     candidate_anchors : (N, 3) float array or None
     separated : int
         Samples that the separation after this iteration pushed (see
-        ``SamplerConfig.separate_from``).
+        ``SamplerConfig.separate_last``).
     """
 
     points: np.ndarray
@@ -1307,10 +1311,17 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
         candidates=projection.candidates,
         candidate_anchors=projection.candidate_anchors,
     )
-    if config.separate_from is not None and next_state.iteration >= config.separate_from:
+    if _separates_after(problem, next_state.iteration):
         next_state, separated = separate_close_pairs(problem, next_state)
         next_state = dataclasses.replace(next_state, separated=separated)
     return next_state
+
+
+def _separates_after(problem: SamplingProblem, iteration: int) -> bool:
+    # whether the close pairs are pushed apart after this iteration (SamplerConfig.separate_last)
+    config = problem.config
+    last = config.separate_last
+    return bool(last) and iteration > config.iteration_cap(problem.spec.n_classes) - last
 
 
 def desired_centroids(
@@ -1388,14 +1399,17 @@ def sample_surface(
         )
         if callback is not None:
             callback(state)
-    # nothing left to push when the last iteration's separation ran
-    state, separated = separate_close_pairs(problem, state)
+    # the last iteration's step pushed the close pairs apart unless it came before the
+    # last separate_last of the cap (a converged run, or separate_last 0)
+    separated = state.separated
+    if not _separates_after(problem, state.iteration):
+        state, separated = separate_close_pairs(problem, state)
     return result_from_state(
         problem,
         state,
         seed=seed if isinstance(seed, int) else None,
         seconds=time.perf_counter() - start,
-        separated=separated or state.separated,
+        separated=separated,
     )
 
 

@@ -2,6 +2,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 import surfwbn
 from surfwbn.analysis import bond_orientational_order, interior_mask_square, spacing_stats
@@ -55,18 +56,39 @@ def test_same_seed_same_output_other_seed_other_output():
 
 
 def test_step_api_drives_the_same_loop_as_sample():
-    config = SamplerConfig(max_iter=6, tol=1e-12)
+    # pushing close pairs apart only at the end: the loop, then the separation
+    config = SamplerConfig(max_iter=6, tol=1e-12, separate_last=0)
     problem = prepare(unit_square(), 150, config)
     state = initial_state(problem, 3)
     for _ in range(6):
         state = step(problem, state)
-    # and the run ends with the close pairs pushed apart
+        assert state.separated == 0
     state, moved = separate_close_pairs(problem, state)
     result = surfwbn.sample(unit_square(), 150, config=config, seed=3)
     np.testing.assert_array_equal(state.points, result.points)
-    assert result.separated == moved == result.settings()["separated"]
+    assert result.separated == moved == result.settings()["separated"] > 0
     assert state.iteration == result.iterations == 6
     assert len(result.energy_history) == 6
+
+
+def test_steps_push_close_pairs_apart_in_the_last_iterations():
+    config = SamplerConfig(max_iter=6, tol=1e-12, separate_last=2)
+    problem = prepare(unit_square(), 150, config)
+    state = initial_state(problem, 3)
+    d_hex = spacing_stats(state.points, 1.0).d_hex
+    closest, moved = [], []
+    for _ in range(6):
+        state = step(problem, state)
+        closest.append(cKDTree(state.points).query(state.points, k=2)[0][:, 1].min() / d_hex)
+        moved.append(state.separated)
+    # the first four steps leave the transport's close pairs, the last two push them apart
+    assert moved[:4] == [0] * 4 and min(closest[:4]) < 0.7
+    assert all(count > 0 for count in moved[4:]) and min(closest[4:]) >= 0.7
+    # sample() runs the same steps and has nothing left to push at the end
+    result = surfwbn.sample(unit_square(), 150, config=config, seed=3)
+    np.testing.assert_array_equal(state.points, result.points)
+    assert result.separated == moved[-1]
+    assert separate_close_pairs(problem, state)[1] == 0
 
 
 def test_energy_decreases(square_result):
@@ -177,6 +199,8 @@ def test_open_boundary_and_duplicate_vertices():
         ({"theta": 2.0}, "theta must lie in"),
         ({"quad_ratio": 0.9}, "quad_ratio"),
         ({"max_iter": 0}, "max_iter must be a positive integer"),
+        ({"separate_last": -1}, "separate_last must be a non-negative integer"),
+        ({"separate_last": 2.5}, "separate_last must be a non-negative integer"),
     ],
 )
 def test_bad_settings_are_rejected(settings, message):

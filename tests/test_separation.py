@@ -46,7 +46,8 @@ def test_runs_end_with_no_pair_closer_than_the_bound():
     # a small run leaves close pairs; the separation removes them, moving only a few
     n = 300
     plain = surfwbn.sample(unit_square(), n, seed=2, max_iter=4, config=SamplerConfig(min_distance=None))
-    result = surfwbn.sample(unit_square(), n, seed=2, max_iter=4)
+    # pushed apart at the end only, so that the rest matches the plain run
+    result = surfwbn.sample(unit_square(), n, seed=2, max_iter=4, separate_last=0)
     d_hex = spacing_stats(plain.points, 1.0).d_hex
     gap = cKDTree(plain.points).query(plain.points, k=2)[0][:, 1]
     assert gap.min() < 0.7 * d_hex
@@ -55,7 +56,9 @@ def test_runs_end_with_no_pair_closer_than_the_bound():
     assert moved.sum() == result.separated
     assert 0 < result.separated <= 4 * np.sum(gap < 0.7 * d_hex)
     # a bound of 0.6 moves fewer
-    lower = surfwbn.sample(unit_square(), n, seed=2, max_iter=4, config=SamplerConfig(min_distance=0.6))
+    lower = surfwbn.sample(
+        unit_square(), n, seed=2, max_iter=4, config=SamplerConfig(min_distance=0.6, separate_last=0)
+    )
     assert lower.separated < result.separated
 
 
