@@ -42,10 +42,10 @@ def _run(case: dict) -> dict:
     from surfwbn.classes import class_spec
     from surfwbn.sampler import (
         SamplerConfig,
+        finish_run,
         initial_state,
         prepare,
         result_from_state,
-        separate_close_pairs,
         step,
     )
 
@@ -59,7 +59,7 @@ def _run(case: dict) -> dict:
     state = initial_state(problem, 0)
     while state.iteration < config.iteration_cap(len(case["counts"])) and not state.converged:
         state = step(problem, state)
-    state, separated = separate_close_pairs(problem, state)
+    state, separated = finish_run(problem, state)
     result = result_from_state(problem, state, seed=0, separated=separated)
     seconds = time.perf_counter() - start
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - baseline

@@ -36,7 +36,7 @@ DEFAULT_MESHES = HERE.parents[1] / "shared" / "data" / "meshes"
 def _run_case(case: dict) -> dict:
     from surfwbn.analysis import capacity_stats, spacing_stats
     from surfwbn.io import load_surface
-    from surfwbn.sampler import SamplerConfig, initial_state, prepare, separate_close_pairs, step
+    from surfwbn.sampler import SamplerConfig, finish_run, initial_state, prepare, step
     from surfwbn.surface import refine
 
     surface = load_surface(case["mesh"])
@@ -52,7 +52,7 @@ def _run_case(case: dict) -> dict:
         times.append(time.perf_counter() - tick)
     # the end of surfwbn.sample: close pairs pushed apart (timed with the iterations)
     tick = time.perf_counter()
-    state, _ = separate_close_pairs(problem, state)
+    state, _ = finish_run(problem, state)
     finish = time.perf_counter() - tick
     stats = spacing_stats(state.points, surface.area)
     pieces = refine(surface, np.sqrt(surface.area / (150 * case["n"])))

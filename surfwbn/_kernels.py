@@ -383,7 +383,7 @@ def bend_series(cosine: np.ndarray) -> np.ndarray:
     """The series of :data:`BEND_SERIES` at u = (1 - cosine) / 2 of each float32 cosine, in one pass.
 
     Good where the cosine is at least 1/2; an arcsine in the loop, even in a branch not
-    taken, made the whole loop ten times slower.
+    taken, made the whole loop 25 times slower (2M pairs: 15 ms against 0.6 ms).
     """
     out = np.empty(len(cosine), dtype=np.float32)
     with _threads_for(len(cosine)):

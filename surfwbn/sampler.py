@@ -74,6 +74,8 @@ __all__ = [
     "prepare",
     "initial_state",
     "step",
+    "finish_run",
+    "separate_close_pairs",
     "sample_surface",
     "memory_estimate",
     "result_from_state",
@@ -1399,11 +1401,7 @@ def sample_surface(
         )
         if callback is not None:
             callback(state)
-    # the last iteration's step pushed the close pairs apart unless it came before the
-    # last separate_last of the cap (a converged run, or separate_last 0)
-    separated = state.separated
-    if not _separates_after(problem, state.iteration):
-        state, separated = separate_close_pairs(problem, state)
+    state, separated = finish_run(problem, state)
     return result_from_state(
         problem,
         state,
@@ -1415,6 +1413,30 @@ def sample_surface(
 
 # normals facing away more than this: the two sides of a thin gap
 _GAP_COSINE = -0.9
+
+
+def finish_run(problem: SamplingProblem, state: SamplerState) -> tuple[SamplerState, int]:
+    """The end of a run after its last iteration: no pair left closer than ``config.min_distance``.
+
+    The last step pushed the close pairs apart itself unless it came before the last
+    ``config.separate_last`` of the cap (a run that converged early, or
+    ``separate_last=0``); then they are pushed apart here.
+
+    Parameters
+    ----------
+    problem : SamplingProblem
+    state : SamplerState
+        The state after the last iteration.
+
+    Returns
+    -------
+    state : SamplerState
+    separated : int
+        Samples pushed apart after the last iteration.
+    """
+    if _separates_after(problem, state.iteration):
+        return state, state.separated
+    return separate_close_pairs(problem, state)
 
 
 def separate_close_pairs(problem: SamplingProblem, state: SamplerState) -> tuple[SamplerState, int]:

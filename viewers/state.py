@@ -27,10 +27,10 @@ from surfwbn.sampler import (
     SamplerState,
     SamplingProblem,
     default_eps,
+    finish_run,
     initial_state,
     prepare,
     result_from_state,
-    separate_close_pairs,
     step,
 )
 from surfwbn.surface import RefinedSurface, Surface, refine
@@ -363,7 +363,7 @@ def tick(state: ViewerState) -> ViewerState:
     if finished(state):
         why = "converged" if state.sampler.converged else "iteration cap"
         # the run's end, as in surfwbn.sample: close pairs pushed apart
-        sampler, moved = separate_close_pairs(state.problem, state.sampler)
+        sampler, moved = finish_run(state.problem, state.sampler)
         pushed = f", {moved} samples pushed apart" if moved else ""
         state = dataclasses.replace(
             state,
