@@ -244,7 +244,7 @@ def test_uneven_bunny_cloud_samples_like_the_mesh_away_from_its_holes(bunny, une
 @pytest.mark.xfail(
     reason="the bunny's five open holes are 4-16 scan spacings wide and narrow in places: cells "
     "across the narrow parts bound each other, the quadrature covers the rims and samples "
-    "sit on them (capacity cv 0.092 against 0.042)",
+    "sit on them (capacity cv 0.091 against 0.041)",
     strict=True,
 )
 def test_uneven_bunny_cloud_samples_like_the_mesh(bunny, uneven_bunny_runs):

@@ -121,8 +121,8 @@ def test_bunny_quality_and_samples_on_the_surface(bunny):
 
 _COARSE_TIPS = pytest.mark.xfail(
     reason="the cow's coarse facets (edges sharper than 30 degrees along 1600 spacings) and its "
-    "parts thinner than the spacing hold delta_avg at 0.86, and its capacity cv is 0.049-0.051 "
-    "over seeds (README, Limits)",
+    "parts thinner than the spacing hold delta_avg at 0.86 against the bar's 0.87; its capacity "
+    "cv meets its bar (README, Limits)",
     strict=False,
 )
 
