@@ -89,20 +89,7 @@ def close_pairs(
     deficit : (p,) float array
         The sum of the radii times ``1 + margin``, less the distance.
     """
-    return _close_pairs_in(cKDTree(points), points, radii, margin, fixed, apart, normals)
-
-
-def _close_pairs_in(
-    tree: cKDTree,
-    points: np.ndarray,
-    radii: np.ndarray,
-    margin: float,
-    fixed: np.ndarray | None,
-    apart: PairFilter | None,
-    normals: np.ndarray | None,
-) -> tuple[np.ndarray, np.ndarray]:
-    # close_pairs with a tree of ``points`` at hand
-    pairs = tree.query_pairs(2 * radii.max(), output_type="ndarray")
+    pairs = cKDTree(points).query_pairs(2 * radii.max(), output_type="ndarray")
     return _too_close(points, radii, pairs, margin, fixed, apart, normals)
 
 
@@ -201,7 +188,8 @@ def separate(
     # later steps: only pairs with a point that just moved can be close (one tree of the
     # starting positions, searched around those points)
     tree, start = cKDTree(points), points.copy()
-    pairs, deficit = _close_pairs_in(tree, points, radii, margin, fixed, apart, normals)
+    candidates = tree.query_pairs(2 * radii.max(), output_type="ndarray")
+    pairs, deficit = _too_close(points, radii, candidates, margin, fixed, apart, normals)
     before = len(np.unique(pairs))
     moved = np.zeros(len(points), dtype=bool)
     steps = 0
