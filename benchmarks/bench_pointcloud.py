@@ -1,11 +1,12 @@
 """Point-cloud sampling against mesh sampling of the same surface.
 
 For each mesh, a scan is drawn with ``data_gen.scans`` (ten times denser on one half, or
-with Gaussian noise), sampled in point-cloud mode, and compared with mesh-mode sampling at
-the same n: capacity cv against the true mesh (nearest-sample assignment of a dense
-exact-area refinement), over the whole surface and away from the mesh's open borders, the
-samples' distance to the true mesh over d_hex, delta_min / delta_avg, and the times of
-reading the cloud (normals, outliers, areas) and of sampling. Prints a table, writes JSON.
+with Gaussian noise; the bunny's uneven scan also at four times the points), sampled in
+point-cloud mode, and compared with mesh-mode sampling at the same n: capacity cv against
+the true mesh (nearest-sample assignment of a dense exact-area refinement), over the whole
+surface and away from the mesh's open borders, the holes found in the scan, the samples'
+distance to the true mesh over d_hex, delta_min / delta_avg, and the times of reading the
+cloud (normals, outliers, areas) and of sampling. Prints a table, writes JSON.
 
     python benchmarks/bench_pointcloud.py [--meshes DIR] [-n 2000] [--points 40000] [--out FILE]
 """
@@ -86,25 +87,28 @@ def main() -> int:
     }
     if (args.meshes / "stanford-bunny.obj").is_file():
         meshes["bunny"] = load_surface(args.meshes / "stanford-bunny.obj")
-    cases = [(name, "10x denser half", {"density_ratio": 10.0}) for name in meshes]
+    cases = [(name, "10x denser half", args.points, {"density_ratio": 10.0}) for name in meshes]
     if "bunny" in meshes:
-        cases.append(("bunny", "noise 0.5 %", {"noise": 0.005}))
+        # four times the points: the sparse half resolves the rims of the bunny's holes
+        cases.append(("bunny", "10x denser half", 4 * args.points, {"density_ratio": 10.0}))
+        cases.append(("bunny", "noise 0.5 %", args.points, {"noise": 0.005}))
     rows = []
     mesh_quality = {}
-    for name, kind, options in cases:
+    for name, kind, points, options in cases:
         surface = meshes[name]
         if name not in mesh_quality:
             start = time.perf_counter()
             result = sample_surface(surface, args.n, seed=0)
             mesh_quality[name] = dict(_quality(result.points, surface), seconds=time.perf_counter() - start)
-        scan = make_scan(surface.vertices, surface.faces, args.points, seed=1, **options)
+        scan = make_scan(surface.vertices, surface.faces, points, seed=1, **options)
         start = time.perf_counter()
         cloud = make_point_surface(scan.points)
         read_seconds = time.perf_counter() - start
         start = time.perf_counter()
         result = sample_surface(cloud, args.n, seed=0)
         seconds = time.perf_counter() - start
-        row = dict(mesh=name, scan=kind, n=args.n, points=args.points, neighbours=cloud.neighbours)
+        row = dict(mesh=name, scan=kind, n=args.n, points=points, neighbours=cloud.neighbours)
+        row.update(holes=cloud.holes.holes)
         row.update(cloud=_quality(result.points, surface), mesh_mode=mesh_quality[name])
         row.update(read_seconds=read_seconds, sample_seconds=seconds, iterations=result.iterations)
         if options.get("noise"):
@@ -115,17 +119,18 @@ def main() -> int:
             )
         rows.append(row)
     print(
-        "| mesh | scan | cloud cap cv (inner) | mesh cap cv (inner) | dist / d_hex mean, p99 "
-        "| cloud δmin / δavg | read s | sample s |"
+        "| mesh | scan | points | holes | cloud cap cv (inner) | mesh cap cv (inner) "
+        "| dist / d_hex mean, p99 | cloud δmin / δavg | read s | sample s |"
     )
-    print("|" + "---|" * 8)
+    print("|" + "---|" * 10)
     for row in rows:
         c, m = row["cloud"], row["mesh_mode"]
         extra = ""
         if "scan_distance_mean" in row:
             extra = f" ({c['distance_raw_mean'] / row['scan_distance_mean']:.2f} × the scan's)"
         print(
-            f"| {row['mesh']} | {row['scan']} | {c['capacity_cv']:.3f} ({c['capacity_cv_inner']:.3f}) | "
+            f"| {row['mesh']} | {row['scan']} | {row['points']} | {row['holes']} | "
+            f"{c['capacity_cv']:.3f} ({c['capacity_cv_inner']:.3f}) | "
             f"{m['capacity_cv']:.3f} ({m['capacity_cv_inner']:.3f}) | "
             f"{c['distance_mean']:.3f}, {c['distance_p99']:.3f}{extra} | "
             f"{c['delta_min']:.3f} / {c['delta_avg']:.3f} | "

@@ -49,6 +49,7 @@ __all__ = [
     "cluster_totals",
     "lattice_pieces",
     "grid_clusters",
+    "empty_radii",
 ]
 
 
@@ -346,6 +347,23 @@ if AVAILABLE:
                 w += 1
 
 
+if AVAILABLE:
+
+    @njit(parallel=True, cache=True)
+    def _empty_radii(planar, half_square, directions, out):
+        for b in prange(planar.shape[0]):
+            for a in range(directions.shape[0]):
+                ux, uy = directions[a, 0], directions[a, 1]
+                best = np.inf
+                for k in range(planar.shape[1]):
+                    reach = planar[b, k, 0] * ux + planar[b, k, 1] * uy
+                    if reach > 0:
+                        limit = half_square[b, k] / reach
+                        if limit < best:
+                            best = limit
+                out[b, a] = best
+
+
 # Below this many pairs (or points) a kernel runs on one thread: waking the others costs
 # more than they save, and far more on a machine whose cores are busy with other work.
 PARALLEL_MIN_WORK = 500_000
@@ -556,4 +574,20 @@ def grid_clusters(local: np.ndarray, normals: np.ndarray, areas: np.ndarray, cel
         np.ascontiguousarray(areas, dtype=np.float64),
         out,
     )
+    return out
+
+
+def empty_radii(planar: np.ndarray, half_square: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """min over k of half_square[b, k] / (planar[b, k] . directions[a]), over the positive
+    dot products (inf where none), (b, A) float64: :func:`surfwbn.pointset._empty_radii`
+    without its (b, A, k) temporaries.
+    """
+    out = np.empty((planar.shape[0], directions.shape[0]))
+    with _threads_for(planar.shape[0] * planar.shape[1] * directions.shape[0]):
+        _empty_radii(
+            np.ascontiguousarray(planar, dtype=np.float64),
+            np.ascontiguousarray(half_square, dtype=np.float64),
+            np.ascontiguousarray(directions, dtype=np.float64),
+            out,
+        )
     return out

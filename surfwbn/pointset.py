@@ -14,8 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from . import _kernels
 from ._threads import query_workers
 from ._validate import points_array
 
@@ -28,6 +31,8 @@ __all__ = [
     "tangent_frames",
     "voronoi_pieces",
     "VoronoiPieces",
+    "find_holes",
+    "HoleDisks",
     "mls_project",
     "MLSProjection",
     "MIN_POINTS",
@@ -46,6 +51,18 @@ _BORDER_REACH = 4.0
 _GAP_NEIGHBOURS = 12
 # an empty disk touching a point wider than this many spacings of the points around: a hole
 _BORDER_EMPTY = 1.5
+# a hole's empty disks: touching a point, wider than this many spacings of the points
+# around them (the point's and those bounding the disk), among this many neighbours
+_HOLE_EMPTY = 1.2
+_HOLE_NEIGHBOURS = 80
+# lying on the surface: the centre within this fraction of the radius of the plane of the
+# nearest points
+_HOLE_FLAT = 0.4
+_HOLE_NEAREST = 12
+# together, in squared radii over squared spacings, more than a random scan's gaps reach
+_HOLE_MASS = 30.0
+# cells end this many spacings short of the disks
+_HOLE_MARGIN = 0.5
 # most a neighbour's distance in the tangent plane is stretched to its length on the surface
 _MAX_STRETCH = 1.5
 # noise ratios of a clean and of a noisy scan, between which the neighbourhoods grow
@@ -87,6 +104,8 @@ class PointSurface:
         the input.
     source_size : int or None
         Number of input points.
+    holes : HoleDisks or None
+        The scan's holes (:func:`find_holes`), which the area elements leave out.
     """
 
     points: np.ndarray
@@ -101,6 +120,7 @@ class PointSurface:
     normals_estimated: bool = False
     source_index: np.ndarray | None = field(default=None, repr=False)
     source_size: int | None = None
+    holes: HoleDisks | None = field(default=None, repr=False)
 
     planar_square = False  # the regular-grid special cases are mesh-only features
     planar_extent = None
@@ -196,13 +216,27 @@ class VoronoiPieces:
     owner: np.ndarray
 
 
-def _cell_radii(planar: np.ndarray, half_square: np.ndarray, radius: np.ndarray, directions: np.ndarray):
+def _empty_radii(planar: np.ndarray, half_square: np.ndarray, directions: np.ndarray) -> np.ndarray:
     # radial extent of the cell {x : x . q_j <= |q_j|^2 / 2 for all j} along each direction,
-    # capped by the disk; (b, A)
+    # which is also the radius of the widest empty disk touching the point with its centre
+    # in that direction; (b, A)
+    if _kernels.AVAILABLE:
+        return _kernels.empty_radii(planar, half_square, directions)
     reach = np.einsum("bkd,ad->bak", planar, directions)
     with np.errstate(divide="ignore", invalid="ignore"):
         limit = np.where(reach > 0, half_square[:, None, :] / reach, np.inf)
-    return np.minimum(limit.min(axis=2), radius[:, None])
+    return limit.min(axis=2)
+
+
+def _cell_radii(planar: np.ndarray, half_square: np.ndarray, radius: np.ndarray, directions: np.ndarray):
+    # the cell's radial extent along each direction, capped by the disk; (b, A)
+    return np.minimum(_empty_radii(planar, half_square, directions), radius[:, None])
+
+
+def _directions(angles: int) -> np.ndarray:
+    # unit vectors through the middles of ``angles`` equal wedges; (A, 2)
+    theta = (np.arange(angles) + 0.5) * (2 * np.pi / angles)
+    return np.column_stack([np.cos(theta), np.sin(theta)])
 
 
 def _widest_gap(planar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -223,6 +257,211 @@ def _unfold(planar: np.ndarray, height: np.ndarray) -> np.ndarray:
     return planar * stretch[..., None]
 
 
+def _clean_weight(noise: float) -> float:
+    # how much of the neighbours' heights over the tangent plane is the surface's: all of it
+    # on a clean scan (noise ratio below 0.2), less up to 0.6, none above (mostly noise)
+    return 1.0 - float(np.clip((noise - _CLEAN_RATIO) / (_NOISY_RATIO - _CLEAN_RATIO), 0.0, 1.0))
+
+
+def _tangent_offsets(
+    points: np.ndarray,
+    normals: np.ndarray,
+    frames: tuple[np.ndarray, np.ndarray],
+    rows: np.ndarray,
+    index: np.ndarray,
+    clean: float,
+) -> np.ndarray:
+    # neighbours ``index`` (b, k) of points ``rows`` (b,) in their tangent planes, unfolded
+    # by ``clean`` times their heights; (b, k, 2)
+    t1, t2 = frames
+    offset = points[index] - points[rows, None, :]
+    planar = np.stack(
+        [np.einsum("ikd,id->ik", offset, t1[rows]), np.einsum("ikd,id->ik", offset, t2[rows])], axis=-1
+    )
+    return _unfold(planar, clean * np.einsum("ikd,id->ik", offset, normals[rows]))
+
+
+@dataclass(frozen=True)
+class HoleDisks:
+    """Empty disks that cover a scan's holes, found by :func:`find_holes`.
+
+    Attributes
+    ----------
+    centres : (h, 3) float array
+        Centre of each disk, in the tangent plane of the point it touches.
+    radii : (h,) float array
+        Radius of each disk less the margin the cells keep from it (length units).
+    normals : (h, 3) float array
+        Unit normal of each disk's plane.
+    holes : int
+        Number of holes, the groups of overlapping disks the disks come from.
+    """
+
+    centres: np.ndarray
+    radii: np.ndarray
+    normals: np.ndarray
+    holes: int
+
+    @property
+    def size(self) -> int:
+        """Number of disks."""
+        return len(self.radii)
+
+
+def _no_holes() -> HoleDisks:
+    return HoleDisks(centres=np.zeros((0, 3)), radii=np.zeros(0), normals=np.zeros((0, 3)), holes=0)
+
+
+def find_holes(
+    points: np.ndarray, normals: np.ndarray, tree: cKDTree, *, noise: float = 0.0, block: int = 20_000
+) -> HoleDisks:
+    r"""The holes of a scan: regions, inside the surface, where no point lies.
+
+    A random scan leaves gaps of its own; a hole is told from them as a whole, not at one
+    point. Each point's widest empty disk in its tangent plane (among 80 neighbours, its
+    centre in the direction the point's cell reaches farthest, its diameter within the
+    neighbourhood) is kept if its radius R exceeds 1.2 times the spacing s of the points
+    around (the point's and, where larger, that of the points on the disk's side within
+    2 R: a sparser region beside a denser one is no hole), and if its centre is within
+    0.4 R of the plane of the 12 points nearest to it (a disk off the surface, beside a
+    strongly curved part, is not). Disks whose centres are closer than half the sum of
+    their radii belong to one empty region; a region whose disks' :math:`\sum (R / s)^2`
+    reaches 30 is a hole. No group of a random scan's gaps did: at most 21 on scans of
+    spot, a sphere and fandisk and on the bunny away from its holes, each with a tenfold
+    density step, three seeds each. The edges of thin parts narrower than the scan's
+    spacing (the cow's ears, up to 68) look like a border and are found as one. Open
+    borders are found too, as their disks reach out of the surface.
+
+    Parameters
+    ----------
+    points : (n, 3) float array
+    normals : (n, 3) float array
+        Unit normals.
+    tree : cKDTree
+        Over ``points``.
+    noise : float
+        The scan's :func:`noise_ratio` (how far the neighbours' heights unfold them, as in
+        :func:`voronoi_pieces`).
+    block : int
+        Points processed at once (memory).
+
+    Returns
+    -------
+    HoleDisks
+        The holes' disks, each less half a spacing: :func:`voronoi_pieces` ends cells
+        there.
+    """
+    n = len(points)
+    if n < _HOLE_NEAREST + 2:
+        return _no_holes()
+    frames = tangent_frames(normals)
+    clean = _clean_weight(noise)
+    directions = _directions(_ANGLES)
+    near_count = int(min(_VORONOI_NEIGHBOURS, n - 1))
+    wide_count = int(min(_HOLE_NEIGHBOURS, n - 1))
+    # every point's spacing, and the points whose nearest neighbours leave a wide empty
+    # disk (more neighbours only shrink it)
+    spacing = np.empty(n)
+    wide = []
+    for start in range(0, n, block):
+        rows = np.arange(start, min(start + block, n))
+        distance, index = tree.query(points[rows], k=near_count + 1, workers=query_workers())
+        spacing[rows] = distance[:, 1 : min(6, near_count) + 1].mean(axis=1)
+        planar = _tangent_offsets(points, normals, frames, rows, index[:, 1:], clean)
+        empty = _empty_radii(planar, 0.5 * np.einsum("ikd,ikd->ik", planar, planar), directions).max(axis=1)
+        wide.append(rows[empty > _HOLE_EMPTY * spacing[rows]])
+    wide = np.concatenate(wide)
+    centres, radii, scales, owners = [], [], [], []
+    for start in range(0, len(wide), block):
+        rows = wide[start : start + block]
+        distance, index = tree.query(points[rows], k=wide_count + 1, workers=query_workers())
+        distance, index = distance[:, 1:], index[:, 1:]
+        planar = _tangent_offsets(points, normals, frames, rows, index, clean)
+        extent = _empty_radii(planar, 0.5 * np.einsum("ikd,ikd->ik", planar, planar), directions)
+        best = np.argmax(extent, axis=1)
+        # a disk is known empty only within the neighbourhood
+        radius = np.minimum(extent[np.arange(len(rows)), best], 0.5 * distance[:, -1])
+        u = directions[best]
+        side = (np.einsum("ikd,id->ik", planar, u) > 0) & (distance < 2 * radius[:, None])
+        scale = np.maximum(spacing[rows], np.where(side, spacing[index], 0.0).max(axis=1))
+        keep = radius > _HOLE_EMPTY * scale
+        t1, t2 = frames[0][rows[keep]], frames[1][rows[keep]]
+        centres.append(points[rows[keep]] + radius[keep, None] * (u[keep, :1] * t1 + u[keep, 1:] * t2))
+        radii.append(radius[keep])
+        scales.append(scale[keep])
+        owners.append(rows[keep])
+    if not centres or not sum(len(r) for r in radii):
+        return _no_holes()
+    centre, radius = np.concatenate(centres), np.concatenate(radii)
+    scale, owner = np.concatenate(scales), np.concatenate(owners)
+    # on the surface: the centre near the plane (least-squares) of its nearest points
+    _, nearest = tree.query(centre, k=_HOLE_NEAREST, workers=query_workers())
+    around = points[nearest] - centre[:, None, :]
+    mean = around.mean(axis=1)
+    spread = around - mean[:, None, :]
+    _, vectors = np.linalg.eigh(np.einsum("ikd,ike->ide", spread, spread))
+    flat = np.abs(np.einsum("id,id->i", mean, vectors[:, :, 0])) < _HOLE_FLAT * radius
+    centre, radius, scale, owner = centre[flat], radius[flat], scale[flat], owner[flat]
+    if not len(radius):
+        return _no_holes()
+    # disks of one empty region, and the regions that are holes
+    pairs = cKDTree(centre).query_pairs(float(radius.max()), output_type="ndarray")
+    if len(pairs):
+        apart = np.linalg.norm(centre[pairs[:, 0]] - centre[pairs[:, 1]], axis=1)
+        pairs = pairs[apart < 0.5 * (radius[pairs[:, 0]] + radius[pairs[:, 1]])]
+    links = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(radius),) * 2)
+    _, region = connected_components(links, directed=False)
+    mass = np.bincount(region, weights=(radius / scale) ** 2)
+    hole = (mass[region] >= _HOLE_MASS) & (radius > _HOLE_MARGIN * scale)
+    return HoleDisks(
+        centres=centre[hole],
+        radii=radius[hole] - _HOLE_MARGIN * scale[hole],
+        normals=normals[owner[hole]],
+        holes=int(len(np.unique(region[hole]))),
+    )
+
+
+def _hole_limits(
+    points: np.ndarray,
+    frames: tuple[np.ndarray, np.ndarray],
+    normals: np.ndarray,
+    radius: np.ndarray,
+    holes: HoleDisks,
+    directions: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    # for the points whose cells may reach a hole's disk, the distance along each direction
+    # at which the ray from the point enters the first disk; (n,) row of each point in the
+    # limits, -1 if none, and the (rows, A) limits
+    n = len(points)
+    row = np.full(n, -1, dtype=np.int64)
+    if not holes.size:
+        return row, np.zeros((0, len(directions)))
+    near = cKDTree(points).query_ball_point(holes.centres, holes.radii + float(radius.max()))
+    disk = np.repeat(np.arange(holes.size), [len(found) for found in near])
+    point = np.concatenate([np.asarray(found, dtype=np.int64) for found in near])
+    offset = holes.centres[disk] - points[point]
+    reachable = np.linalg.norm(offset, axis=1) < holes.radii[disk] + radius[point]
+    disk, point, offset = disk[reachable], point[reachable], offset[reachable]
+    # the disk seen in the point's tangent plane (a disk far off that plane is not)
+    c = np.column_stack(
+        [np.einsum("id,id->i", offset, frames[0][point]), np.einsum("id,id->i", offset, frames[1][point])]
+    )
+    height = np.einsum("id,id->i", offset, normals[point])
+    r = holes.radii[disk]
+    outside = (np.abs(height) < r) & (np.einsum("id,id->i", c, c) > r**2)
+    disk, point, c, r = disk[outside], point[outside], c[outside], r[outside]
+    affected = np.unique(point)
+    row[affected] = np.arange(len(affected))
+    limits = np.full((len(affected), len(directions)), np.inf)
+    # |t u - c| = r: t = u.c - sqrt((u.c)^2 - |c|^2 + r^2), ahead of the point
+    along = c @ directions.T
+    discriminant = along**2 - np.einsum("id,id->i", c, c)[:, None] + (r**2)[:, None]
+    with np.errstate(invalid="ignore"):
+        entry = np.where((along > 0) & (discriminant >= 0), along - np.sqrt(discriminant), np.inf)
+    np.minimum.at(limits, row[point], entry)
+    return row, limits
+
+
 def voronoi_pieces(
     points: np.ndarray,
     normals: np.ndarray,
@@ -233,6 +472,7 @@ def voronoi_pieces(
     reach: int = _VORONOI_REACH,
     angles: int = _ANGLES,
     noise: float = 0.0,
+    holes: HoleDisks | None = None,
     chunk: int = 4_000_000,
 ) -> VoronoiPieces:
     r"""Each point's Voronoi cell in its tangent plane, its area, cut into small pieces.
@@ -257,6 +497,7 @@ def voronoi_pieces(
     hole, a wide gap remains, and the empty disk touching the point there is wider than
     the spacing of the points around; a ghost neighbour in its middle, one local spacing
     away, ends the cell half a spacing beyond the point.
+    Cells end where they would enter the disks of the scan's holes (:func:`find_holes`).
 
     Parameters
     ----------
@@ -277,6 +518,8 @@ def voronoi_pieces(
         The scan's :func:`noise_ratio`. The neighbours' heights over the tangent plane
         lengthen their distances on a clean scan (below 0.2), less so up to 0.6, and not
         at all above, where they are mostly noise.
+    holes : HoleDisks, optional
+        Disks the cells do not enter (:func:`find_holes`).
     chunk : int
         Largest (points x angles x neighbours) block computed at once (memory).
 
@@ -288,13 +531,12 @@ def voronoi_pieces(
     k = int(min(neighbours, n - 1))
     _, index = tree.query(points, k=k + 1, workers=query_workers())
     index = index[:, 1:]
-    t1, t2 = tangent_frames(normals)
-    offset = points[index] - points[:, None, :]
-    planar = np.stack([np.einsum("ikd,id->ik", offset, t1), np.einsum("ikd,id->ik", offset, t2)], axis=-1)
+    frames = tangent_frames(normals)
+    t1, t2 = frames
     # heights over the tangent plane: the surface's on a clean scan, mostly noise on a
     # noisy one, where they are let go
-    clean = 1.0 - float(np.clip((noise - _CLEAN_RATIO) / (_NOISY_RATIO - _CLEAN_RATIO), 0.0, 1.0))
-    planar = _unfold(planar, clean * np.einsum("ikd,id->ik", offset, normals))
+    clean = _clean_weight(noise)
+    planar = _tangent_offsets(points, normals, frames, np.arange(n), index, clean)
     half_square = 0.5 * np.einsum("ikd,ikd->ik", planar, planar)
     ordered = np.sqrt(2.0 * np.sort(half_square, axis=1))
     radius = ordered[:, min(reach, k) - 1]
@@ -312,13 +554,9 @@ def voronoi_pieces(
     if len(candidate):
         wide = int(min(4 * k, n - 1))
         _, far_index = tree.query(points[candidate], k=wide + 1, workers=query_workers())
-        far = points[far_index[:, 1:]] - points[candidate, None, :]
-        x = np.einsum("ikd,id->ik", far, t1[candidate])
-        y = np.einsum("ikd,id->ik", far, t2[candidate])
-        turn = np.angle(np.exp(1j * (np.arctan2(y, x) - middle[candidate, None])))
-        height = clean * np.einsum("ikd,id->ik", far, normals[candidate])
-        unfolded = _unfold(np.stack([x, y], axis=-1), height)
+        unfolded = _tangent_offsets(points, normals, frames, candidate, far_index[:, 1:], clean)
         x, y = unfolded[..., 0], unfolded[..., 1]
+        turn = np.angle(np.exp(1j * (np.arctan2(y, x) - middle[candidate, None])))
         length = np.hypot(x, y)
         # within a few spacings of either point: a sparser region beside a dense one
         # is reached at its own spacing, a hole's far side only at the point's
@@ -361,8 +599,10 @@ def voronoi_pieces(
     half_square = np.concatenate([half_square, extra_half_square], axis=1)
 
     wedge = 2 * np.pi / angles
-    theta = (np.arange(angles) + 0.5) * wedge
-    directions = np.column_stack([np.cos(theta), np.sin(theta)])
+    directions = _directions(angles)
+    hole_row, hole_limits = _hole_limits(
+        points, frames, normals, radius, _no_holes() if holes is None else holes, directions
+    )
     wanted = np.broadcast_to(np.asarray(pieces, dtype=np.float64), (n,))
     rings = np.clip(np.round(np.sqrt(wanted / 8.0)), 1, 4).astype(np.int64)
     sectors = 2 ** np.clip(np.round(np.log2(np.maximum(wanted / rings, 1.0))), 2, np.log2(angles)).astype(
@@ -380,6 +620,9 @@ def voronoi_pieces(
         for start in range(0, len(members), step):
             block = members[start : start + step]
             extent = _cell_radii(planar[block], half_square[block], radius[block], directions)  # (b, A)
+            limited = hole_row[block] >= 0
+            if limited.any():
+                extent[limited] = np.minimum(extent[limited], hole_limits[hole_row[block][limited]])
             wedge_area = (0.5 * wedge / ring_count) * extent**2  # per ring, (b, A)
             # area-weighted planar centroids of each sector's wedges, per ring: (b, S, R, 2)
             along = extent[:, :, None] * centroid_fraction[None, None, :]  # (b, A, R)
@@ -545,7 +788,8 @@ def make_point_surface(
             raise ValueError(f"{int(bad.sum())} normals are zero, NaN or infinite")
         unit = given / length[:, None]
         estimated = False
-    pieces = voronoi_pieces(distinct, unit, tree, noise=ratio)
+    holes = find_holes(distinct, unit, tree, noise=ratio)
+    pieces = voronoi_pieces(distinct, unit, tree, noise=ratio, holes=holes)
     area_elements = np.bincount(pieces.owner, weights=pieces.areas, minlength=len(distinct))
     return PointSurface(
         points=distinct,
@@ -560,6 +804,7 @@ def make_point_surface(
         normals_estimated=estimated,
         source_index=first,
         source_size=len(array),
+        holes=holes,
     )
 
 

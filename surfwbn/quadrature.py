@@ -450,7 +450,9 @@ def point_quadrature(surface: PointSurface, m: int, *, lloyd_steps: int = 1) -> 
     spacing = quadrature_spacing(surface.area, m)
     # pieces per point so that each covers about POINT_PIECE_AREA quadrature cells
     wanted = np.clip(surface.area_elements / (POINT_PIECE_AREA * spacing**2), 4, 64)
-    pieces = voronoi_pieces(surface.points, surface.normals, surface.tree, wanted, noise=surface.noise_ratio)
+    pieces = voronoi_pieces(
+        surface.points, surface.normals, surface.tree, wanted, noise=surface.noise_ratio, holes=surface.holes
+    )
     piece_normals = surface.normals[pieces.owner]
     points, mass, normals = _cluster_pieces(
         pieces.centroids, pieces.areas, piece_normals, m, spacing, lloyd_steps

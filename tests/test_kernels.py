@@ -165,3 +165,22 @@ def test_refinement_matches_the_numpy_code(spot, numpy_only):
         np.testing.assert_array_equal(compiled.areas, reference.areas)
         np.testing.assert_array_equal(compiled.parent_face, reference.parent_face)
         assert len(np.unique(compiled.parent_face)) == len(spot.faces)
+
+
+def test_cell_extents_match_the_numpy_code(numpy_only):
+    from surfwbn.pointset import _directions, _empty_radii
+
+    rng = np.random.default_rng(3)
+    planar = rng.normal(size=(500, 24, 2))
+    half_square = 0.5 * np.einsum("bkd,bkd->bk", planar, planar)
+    # neighbours that do not bound the cell: infinitely far, or at the point itself
+    half_square[:, -3:] = np.inf
+    planar[:, -1] = 0.0
+    # a point with every neighbour behind one direction: unbounded ahead of it
+    planar[0] = -np.abs(planar[0])
+    half_square[0] = 0.5 * np.einsum("kd,kd->k", planar[0], planar[0])
+    directions = _directions(64)
+    compiled = _empty_radii(planar, half_square, directions)
+    reference = numpy_only(_empty_radii, planar, half_square, directions)
+    np.testing.assert_allclose(compiled, reference, rtol=1e-12)
+    assert np.isinf(compiled[0]).any() and np.isfinite(compiled[1:]).all()

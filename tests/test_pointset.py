@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from surfwbn.pointset import make_point_surface, mls_project, voronoi_pieces
+from surfwbn.pointset import find_holes, make_point_surface, mls_project, voronoi_pieces
 from surfwbn.quadrature import surface_quadrature
 from surfwbn.sampler import SamplerConfig, prepare, sample_surface
 
@@ -86,6 +86,72 @@ def test_cells_stop_at_a_hole_wider_than_the_spacing():
     assert cloud.area == pytest.approx(1 - np.pi * 0.1**2, rel=0.06)
     rim = np.linalg.norm(cloud.points[:, :2] - 0.5, axis=1) < 0.13
     assert cloud.area_elements[rim].sum() < 1.35 * np.pi * (0.13**2 - 0.1**2)
+
+
+def _holed_square(n, hole_spacings, seed):
+    # n uniform points on the unit square around a hole of hole_spacings mean spacings
+    # (1 / sqrt(n)) at its middle, with its normals
+    rng = np.random.default_rng(seed)
+    radius = hole_spacings / np.sqrt(n)
+    flat = rng.uniform(size=(4 * n, 2))
+    flat = flat[np.linalg.norm(flat - 0.5, axis=1) >= radius][:n]
+    return np.column_stack([flat, np.zeros(n)]), np.tile([0, 0, 1.0], (n, 1)), radius
+
+
+def test_a_hole_four_spacings_wide_is_found_and_left_out_of_the_cells():
+    # a hole of radius 4 spacings: the rim's own empty disks are as wide as a random gap's
+    # at few of its points, so no single point tells it; its disks together do
+    points, normals, radius = _holed_square(3000, 4.0, seed=1)
+    cloud = make_point_surface(points, normals)
+    holes = cloud.holes
+    centre_distance = np.linalg.norm(holes.centres[:, :2] - 0.5, axis=1)
+    in_hole = centre_distance < radius
+    # the hole's disks, and the square's border (its disks reach out of the square); no
+    # disk inside the square elsewhere
+    spacing = 1 / np.sqrt(3000)
+    plane = holes.centres[:, :2]
+    near_edge = (plane.min(axis=1) < 1.5 * spacing) | (plane.max(axis=1) > 1 - 1.5 * spacing)
+    assert in_hole.sum() >= 5 and (in_hole | near_edge).all()
+    assert np.abs(holes.normals[:, 2]).min() > 0.999
+
+    def covered(pieces):
+        inside = np.linalg.norm(pieces.centroids[:, :2] - 0.5, axis=1) < radius
+        return pieces.areas[inside].sum() / (np.pi * radius**2)
+
+    without = covered(voronoi_pieces(cloud.points, cloud.normals, cloud.tree, 32))
+    with_holes = covered(voronoi_pieces(cloud.points, cloud.normals, cloud.tree, 32, holes=holes))
+    # the rim's cells end half a spacing short of the disks, and the disks touch the rim:
+    # a band of half a spacing, a fifth of the hole, stays
+    assert with_holes < 0.2 and with_holes < 0.5 * without, (with_holes, without)
+
+
+def test_a_closed_cloud_ten_times_denser_on_one_half_has_no_holes():
+    # the density step leaves wide empty disks beside the dense points, bounded by the
+    # sparse ones at their own spacing: no hole
+    for seed in range(3):
+        points = _sphere_points(20000, seed, dense_ratio=10.0)
+        holes = find_holes(points, points, cKDTree(points))
+        assert holes.size == 0 and holes.holes == 0
+
+
+def test_holes_are_found_alike_under_rotation_and_scaling():
+    points, normals, radius = _holed_square(3000, 4.0, seed=2)
+    holes = find_holes(points, normals, cKDTree(points))
+    # scaled and moved: the same disks, scaled
+    moved_points = 3.0 * points + 1.0
+    moved = find_holes(moved_points, normals, cKDTree(moved_points))
+    assert moved.size == holes.size and moved.holes == holes.holes
+    np.testing.assert_allclose(moved.centres, 3.0 * holes.centres + 1.0, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(moved.radii, 3.0 * holes.radii, rtol=1e-9)
+    # rotated: the same regions, up to the wedges' directions, which follow the frames
+    rotation = _rotation(5)
+    turned = find_holes(points @ rotation.T, normals @ rotation.T, cKDTree(points @ rotation.T))
+    assert turned.holes == holes.holes
+
+    def in_hole(found, to_plane):
+        return int((np.linalg.norm((found.centres @ to_plane)[:, :2] - 0.5, axis=1) < radius).sum())
+
+    assert in_hole(turned, rotation) == pytest.approx(in_hole(holes, np.eye(3)), rel=0.25)
 
 
 def test_area_is_invariant_under_rotation_and_scales_with_the_square():
@@ -242,14 +308,26 @@ def test_uneven_bunny_cloud_samples_like_the_mesh_away_from_its_holes(bunny, une
 
 @pytest.mark.slow
 @pytest.mark.xfail(
-    reason="the bunny's five open holes are 4-16 scan spacings wide and narrow in places: cells "
-    "across the narrow parts bound each other, the quadrature covers the rims and samples "
-    "sit on them (capacity cv 0.091 against 0.041)",
+    reason="the bunny's five holes lie on the scan's sparse half: the two widest (about 3 scan "
+    "spacings in radius) are found and left out, the three narrower (1-1.5 spacings across in "
+    "places) leave empty disks no wider than the random scan's own gaps, so cells cover them "
+    "and samples sit there (capacity cv 0.085 against 0.041)",
     strict=True,
 )
 def test_uneven_bunny_cloud_samples_like_the_mesh(bunny, uneven_bunny_runs):
     n, cloud_points, mesh_points = uneven_bunny_runs
     assert dense_capacity(cloud_points, bunny).cv < dense_capacity(mesh_points, bunny).cv + 0.03
+
+
+@pytest.mark.slow
+def test_a_denser_uneven_bunny_cloud_samples_like_the_mesh(bunny, uneven_bunny_runs):
+    # four times the points: the sparse half's spacing halves, its holes' rims are resolved
+    n, _, mesh_points = uneven_bunny_runs
+    scan = _bunny_scan(bunny, 160000, density_ratio=10.0)
+    cloud = make_point_surface(scan.points)
+    assert cloud.holes.holes >= 2
+    points = sample_surface(cloud, n, seed=0).points
+    assert dense_capacity(points, bunny).cv < dense_capacity(mesh_points, bunny).cv + 0.03
 
 
 @pytest.mark.slow
