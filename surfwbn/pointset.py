@@ -861,8 +861,10 @@ def _fit_and_project(
     foot = -(u0 / u_norm**2)[:, None] * u
     # sphere u0 + u.y + u4 |y|^2 = 0, centre c = -u / (2 u4), radius r; the foot of the
     # origin, c (|c| - r) / |c| with |c| - r = (u0 / u4) / (|c| + r) (no cancellation),
-    # tends to the plane's foot as u4 -> 0
-    curved = u4 != 0
+    # tends to the plane's foot as u4 -> 0; a sphere wider than 1e9 kernel radii is taken
+    # as its plane (closer than 1e-9 h over the kernel), whose foot a centre that far, squared,
+    # would lose to overflow (u4 of 1e-167 on a flat face left the point where it was)
+    curved = np.abs(u4) > 1e-9 * u_norm
     safe_u4 = np.where(curved, u4, 1.0)
     centre = -u / (2.0 * safe_u4[:, None])
     centre_norm = u_norm / (2.0 * np.abs(safe_u4))

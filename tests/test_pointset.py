@@ -44,6 +44,20 @@ def test_plane_points_project_exactly():
     np.testing.assert_allclose(np.abs(projected.normals @ rotation[:, 2]), 1.0, atol=1e-12)
 
 
+def test_a_plane_fitted_with_a_vanishing_curvature_still_projects_onto_it():
+    # normals tilted by 1e-160 radians: the fit's curvature u4 is about 1e-161, whose
+    # sphere centre squared overflows; the plane it stands for must still take the points
+    rng = np.random.default_rng(2)
+    flat = np.column_stack([rng.uniform(size=(2000, 2)), np.zeros(2000)])
+    normals = np.tile([0, 0, 1.0], (2000, 1))
+    normals[::2, 0] = 1e-160
+    cloud = make_point_surface(flat, normals)
+    queries = np.column_stack([rng.uniform(0.3, 0.7, size=(50, 2)), np.full(50, 0.02)])
+    with np.errstate(over="raise"):
+        projected = mls_project(cloud, queries)
+    assert np.abs(projected.points[:, 2]).max() < 1e-12
+
+
 def test_points_near_a_sphere_cloud_project_onto_the_sphere(sphere_cloud):
     # normals estimated by open3d (none given); queries up to 5 % of the radius off
     assert sphere_cloud.normals_estimated
