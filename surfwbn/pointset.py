@@ -423,6 +423,7 @@ def find_holes(
 
 def _hole_limits(
     points: np.ndarray,
+    tree: cKDTree,
     frames: tuple[np.ndarray, np.ndarray],
     normals: np.ndarray,
     radius: np.ndarray,
@@ -436,7 +437,7 @@ def _hole_limits(
     row = np.full(n, -1, dtype=np.int64)
     if not holes.size:
         return row, np.zeros((0, len(directions)))
-    near = cKDTree(points).query_ball_point(holes.centres, holes.radii + float(radius.max()))
+    near = tree.query_ball_point(holes.centres, holes.radii + float(radius.max()))
     disk = np.repeat(np.arange(holes.size), [len(found) for found in near])
     point = np.concatenate([np.asarray(found, dtype=np.int64) for found in near])
     offset = holes.centres[disk] - points[point]
@@ -601,7 +602,7 @@ def voronoi_pieces(
     wedge = 2 * np.pi / angles
     directions = _directions(angles)
     hole_row, hole_limits = _hole_limits(
-        points, frames, normals, radius, _no_holes() if holes is None else holes, directions
+        points, tree, frames, normals, radius, _no_holes() if holes is None else holes, directions
     )
     wanted = np.broadcast_to(np.asarray(pieces, dtype=np.float64), (n,))
     rings = np.clip(np.round(np.sqrt(wanted / 8.0)), 1, 4).astype(np.int64)
