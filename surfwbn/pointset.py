@@ -327,10 +327,10 @@ def find_holes(
     strongly curved part, is not). Disks whose centres are closer than half the sum of
     their radii belong to one empty region; a region whose disks' :math:`\sum (R / s)^2`
     reaches 30 is a hole. No group of a random scan's gaps did: at most 21 on scans of
-    spot, a sphere and fandisk and on the bunny away from its holes, each with a tenfold
-    density step, three seeds each. The edges of thin parts narrower than the scan's
-    spacing (the cow's ears, up to 68) look like a border and are found as one. Open
-    borders are found too, as their disks reach out of the surface.
+    40000 points of spot, a sphere and fandisk and on the bunny away from its holes, each
+    with a tenfold density step, three seeds each. The edges of parts thinner than the
+    scan's spacing look like a border and are found as one (two places beside the cow's
+    head, up to 68). Open borders are found too, as their disks reach out of the surface.
 
     Parameters
     ----------
@@ -497,8 +497,8 @@ def voronoi_pieces(
     cell too (a sparser region beside a denser one). At the border of a scan, or of a
     hole, a wide gap remains, and the empty disk touching the point there is wider than
     the spacing of the points around; a ghost neighbour in its middle, one local spacing
-    away, ends the cell half a spacing beyond the point.
-    Cells end where they would enter the disks of the scan's holes (:func:`find_holes`).
+    away, ends the cell half a spacing beyond the point. Cells also end where they would
+    enter the disks of the scan's holes (:func:`find_holes`).
 
     Parameters
     ----------
