@@ -69,6 +69,8 @@ _MAX_STRETCH = 1.5
 _CLEAN_RATIO = 0.2
 _NOISY_RATIO = 0.6
 _ANGLES = 64
+# largest (points x angles x neighbours) block the numpy code computes at once (memory)
+_CHUNK = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -222,10 +224,15 @@ def _empty_radii(planar: np.ndarray, half_square: np.ndarray, directions: np.nda
     # in that direction; (b, A)
     if _kernels.AVAILABLE:
         return _kernels.empty_radii(planar, half_square, directions)
-    reach = np.einsum("bkd,ad->bak", planar, directions)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        limit = np.where(reach > 0, half_square[:, None, :] / reach, np.inf)
-    return limit.min(axis=2)
+    out = np.empty((len(planar), len(directions)))
+    step = max(1, _CHUNK // max(1, len(directions) * planar.shape[1]))
+    for start in range(0, len(planar), step):
+        rows = slice(start, start + step)
+        reach = np.einsum("bkd,ad->bak", planar[rows], directions)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            limit = np.where(reach > 0, half_square[rows, None, :] / reach, np.inf)
+        out[rows] = limit.min(axis=2)
+    return out
 
 
 def _cell_radii(planar: np.ndarray, half_square: np.ndarray, radius: np.ndarray, directions: np.ndarray):
@@ -474,7 +481,7 @@ def voronoi_pieces(
     angles: int = _ANGLES,
     noise: float = 0.0,
     holes: HoleDisks | None = None,
-    chunk: int = 4_000_000,
+    chunk: int = _CHUNK,
 ) -> VoronoiPieces:
     r"""Each point's Voronoi cell in its tangent plane, its area, cut into small pieces.
 
