@@ -61,8 +61,10 @@ _HOLE_FLAT = 0.4
 _HOLE_NEAREST = 12
 # together, in squared radii over squared spacings, more than a random scan's gaps reach
 _HOLE_MASS = 30.0
-# cells end this many spacings short of the disks
-_HOLE_MARGIN = 0.5
+# cells end this many spacings short of the disks, which touch the rim's points: a
+# uniform random square of 3000 points then has 0.997 of its area (four seeds; 1.019 with
+# half a spacing)
+_HOLE_MARGIN = 0.25
 # most a neighbour's distance in the tangent plane is stretched to its length on the surface
 _MAX_STRETCH = 1.5
 # noise ratios of a clean and of a noisy scan, between which the neighbourhoods grow
@@ -355,8 +357,8 @@ def find_holes(
     Returns
     -------
     HoleDisks
-        The holes' disks, each less half a spacing: :func:`voronoi_pieces` ends cells
-        there.
+        The holes' disks, each less a quarter of a spacing: :func:`voronoi_pieces` ends
+        cells there.
     """
     n = len(points)
     if n < _HOLE_NEAREST + 2:

@@ -112,6 +112,16 @@ def _holed_square(n, hole_spacings, seed):
     return np.column_stack([flat, np.zeros(n)]), np.tile([0, 0, 1.0], (n, 1)), radius
 
 
+def test_a_random_square_has_its_area_with_its_border_cells_ending_near_the_border():
+    # a random scan leaves its border between its last points and a spacing beyond: cells
+    # that end half a spacing past the border points gave 1.019 of the area
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        flat = np.column_stack([rng.uniform(size=(3000, 2)), np.zeros(3000)])
+        cloud = make_point_surface(flat, np.tile([0, 0, 1.0], (3000, 1)))
+        assert cloud.area == pytest.approx(1.0, abs=0.01)
+
+
 def test_a_hole_four_spacings_wide_is_found_and_left_out_of_the_cells():
     # a hole of radius 4 spacings: the rim's own empty disks are as wide as a random gap's
     # at few of its points, so no single point tells it; its disks together do
@@ -134,9 +144,9 @@ def test_a_hole_four_spacings_wide_is_found_and_left_out_of_the_cells():
 
     without = covered(voronoi_pieces(cloud.points, cloud.normals, cloud.tree, 32))
     with_holes = covered(voronoi_pieces(cloud.points, cloud.normals, cloud.tree, 32, holes=holes))
-    # the rim's cells end half a spacing short of the disks, and the disks touch the rim:
-    # a band of half a spacing, a fifth of the hole, stays
-    assert with_holes < 0.2 and with_holes < 0.5 * without, (with_holes, without)
+    # the rim's cells end a quarter of a spacing short of the disks, which touch the rim
+    assert with_holes < 0.1 and with_holes < 0.5 * without, (with_holes, without)
+    assert cloud.area == pytest.approx(1 - np.pi * radius**2, abs=0.01)
 
 
 def test_a_closed_cloud_ten_times_denser_on_one_half_has_no_holes():
@@ -335,13 +345,18 @@ def test_uneven_bunny_cloud_samples_like_the_mesh(bunny, uneven_bunny_runs):
 
 @pytest.mark.slow
 def test_a_denser_uneven_bunny_cloud_samples_like_the_mesh(bunny, uneven_bunny_runs):
-    # four times the points: the sparse half's spacing halves, its holes' rims are resolved
+    # four times the points: the sparse half's spacing halves, its holes' rims are resolved;
+    # the mean over three scans (0.070, 0.065, 0.065 against mesh mode's 0.041)
+    from data_gen.scans import make_scan
+
     n, _, mesh_points = uneven_bunny_runs
-    scan = _bunny_scan(bunny, 160000, density_ratio=10.0)
-    cloud = make_point_surface(scan.points)
-    assert cloud.holes.holes >= 2
-    points = sample_surface(cloud, n, seed=0).points
-    assert dense_capacity(points, bunny).cv < dense_capacity(mesh_points, bunny).cv + 0.03
+    cvs = []
+    for seed in (1, 2, 3):
+        scan = make_scan(bunny.vertices, bunny.faces, 160000, seed=seed, density_ratio=10.0)
+        cloud = make_point_surface(scan.points)
+        assert cloud.holes.holes >= 2
+        cvs.append(dense_capacity(sample_surface(cloud, n, seed=0).points, bunny).cv)
+    assert np.mean(cvs) < dense_capacity(mesh_points, bunny).cv + 0.03, cvs
 
 
 @pytest.mark.slow
