@@ -359,6 +359,16 @@ def find_holes(
     HoleDisks
         The holes' disks, each less a quarter of a spacing: :func:`voronoi_pieces` ends
         cells there.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(1)
+    >>> flat = rng.uniform(size=(12000, 2))
+    >>> flat = flat[np.linalg.norm(flat - 0.5, axis=1) > 0.1][:3000]  # a hole of radius 0.1
+    >>> p = np.column_stack([flat, np.zeros(3000)])
+    >>> holes = find_holes(p, np.tile([0, 0, 1.0], (3000, 1)), cKDTree(p))
+    >>> bool((np.linalg.norm(holes.centres[:, :2] - 0.5, axis=1) < 0.1).any())  # and the border
+    True
     """
     n = len(points)
     if n < _HOLE_NEAREST + 2:
