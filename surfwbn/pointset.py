@@ -117,7 +117,7 @@ class PointSurface:
     area_elements: np.ndarray
     area: float
     tree: cKDTree = field(repr=False)
-    neighbours: int = 32
+    neighbours: int = 16
     duplicates_removed: int = 0
     outliers_removed: int = 0
     noise_ratio: float = 0.0
@@ -721,9 +721,13 @@ def noise_ratio(points: np.ndarray, tree: cKDTree, *, neighbours: int = 16) -> f
 
 def _neighbourhoods(ratio: float) -> tuple[int, int]:
     # MLS and normal-estimation neighbourhoods: small on clean scans (detail), large on
-    # noisy ones (a fit over k points averages the noise down by about sqrt(k))
+    # noisy ones (a fit over k points averages the noise down by about sqrt(k)). On clean
+    # scans 16 points per MLS fit follow the sparse parts' curvature closer than 32 (bunny
+    # and spot clouds, 10x denser half: samples' mean distance to the true mesh 0.016 and
+    # 0.008 d_hex against 0.020 and 0.010, 99th percentile 0.117 and 0.070 against 0.148
+    # and 0.090)
     t = float(np.clip((ratio - _CLEAN_RATIO) / (_NOISY_RATIO - _CLEAN_RATIO), 0.0, 1.0))
-    return int(round(32 + t * (128 - 32))), int(round(30 + t * (60 - 30)))
+    return int(round(16 + t * (128 - 16))), int(round(30 + t * (60 - 30)))
 
 
 def make_point_surface(
@@ -744,7 +748,7 @@ def make_point_surface(
         Normals (any length but zero, one orientation); estimated and oriented with
         :func:`estimate_normals` when omitted.
     neighbours : int, optional
-        Points per MLS neighbourhood. By default 32 on a clean scan, rising to 128 with
+        Points per MLS neighbourhood. By default 16 on a clean scan, rising to 128 with
         the :func:`noise_ratio` (0.2 to 0.6).
     normal_neighbours : int, optional
         Points per plane fit when normals are estimated: by default 30, rising to 60 with

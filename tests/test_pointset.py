@@ -220,7 +220,7 @@ def test_noisy_scans_get_wider_neighbourhoods():
     noisy = clean + rng.normal(scale=0.02, size=clean.shape)
     quiet, loud = make_point_surface(clean, clean), make_point_surface(noisy, clean)
     assert quiet.noise_ratio < 0.2 < 0.6 < loud.noise_ratio
-    assert quiet.neighbours == 32 and loud.neighbours == 128
+    assert quiet.neighbours == 16 and loud.neighbours == 128
 
 
 def test_duplicates_are_merged():
