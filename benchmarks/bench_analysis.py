@@ -13,26 +13,24 @@ orientational order on the torus), nu_eff and Omega (PSA's definitions).
 Times are wall clock and, because the machine may be shared, the process's CPU time too.
 
     python benchmarks/bench_analysis.py [--meshes DIR] [--sizes 5000,20000] [--seeds 3] [--out FILE]
+
+Writes ``benchmarks/results/bench_analysis.json`` and ``.md`` (``--out``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import time
 from pathlib import Path
 
+import _common
 import numpy as np
-
-HERE = Path(__file__).resolve().parent
-DEFAULT_MESHES = HERE.parents[1] / "shared" / "data" / "meshes"
 
 
 def _time_bunny(mesh: Path, n: int) -> dict:
     import surfwbn
+    from surfwbn.analysis import analyze_points, make_domain
     from surfwbn.io import load_surface
-    from surfwbn.report import analyze_points, make_domain
 
     surface = load_surface(mesh)
     points = surfwbn.sample(surface, n, seed=0).points
@@ -57,14 +55,13 @@ def _time_bunny(mesh: Path, n: int) -> dict:
 
 
 def _plane_row(name: str, sets: list[np.ndarray]) -> dict:
-    from surfwbn.analysis import interior_mask_square, orientational_order, spacing_stats
-    from surfwbn.spectrum import plane_spectrum
+    from surfwbn.analysis import interior_mask_square, orientational_order, plane_spectrum, spacing_stats
 
     values = []
     for points in sets:
         n = len(points)
         # the periodic sets are measured on the torus; surfwbn's (made for the square) as in
-        # the README's tables, away from the border
+        # the other benchmarks, away from the border
         mask = interior_mask_square(points) if name == "surfwbn" else None
         stats = spacing_stats(points, 1.0, mask=mask)
         spectrum = plane_spectrum(points, image_frequency=0.5)
@@ -92,20 +89,20 @@ def _plane_row(name: str, sets: list[np.ndarray]) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--meshes", type=Path, default=DEFAULT_MESHES)
+    parser.add_argument("--meshes", type=Path, default=_common.shared_meshes_dir())
     parser.add_argument("--sizes", default="5000,20000")
     parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--out", type=Path, default=HERE / "results" / "bench_analysis.json")
+    parser.add_argument("--out", type=Path, default=_common.RESULTS / "bench_analysis.json")
     args = parser.parse_args()
+    info = _common.machine()
 
     import surfwbn
-    from surfwbn.analysis import hex_spacing
-    from surfwbn.pointsets import dart_throwing, hex_lattice, jittered_grid, random_square
+    from surfwbn.analysis import dart_throwing, hex_lattice, hex_spacing, jittered_grid, random_square
     from surfwbn.surface import unit_square
 
-    bunny = args.meshes / "stanford-bunny.obj"
+    bunny = _common.find_mesh(args.meshes, "stanford-bunny.obj")
     timings = []
-    if bunny.is_file():
+    if bunny is not None:
         for n in (int(v) for v in args.sizes.split(",")):
             timings.append(_time_bunny(bunny, n))
     columns = [
@@ -120,10 +117,14 @@ def main() -> None:
         "Q6",
         "cap cv",
     ]
-    print("| " + " | ".join(columns + ["DDA low", "DDA peak"]) + " |")
-    print("|---" * (len(columns) + 2) + "|")
+    lines = []
+    if timings:
+        lines += [
+            "| " + " | ".join(columns + ["DDA low", "DDA peak"]) + " |",
+            "|---" * (len(columns) + 2) + "|",
+        ]
     for t in timings:
-        print(
+        lines.append(
             f"| {t['mesh']} | {t['n']} | {t['domain_s']:.2f} | {t['analysis_s']:.2f} | {t['total_s']:.2f} | "
             f"{t['cpu_s']:.2f} | "
             f"{t['delta_min']:.3f} | {t['delta_avg']:.3f} | {t['q6']:.3f} | {t['capacity_cv']:.3f} | "
@@ -139,28 +140,18 @@ def main() -> None:
         _plane_row("dart throwing 0.75", [dart_throwing(n, radius, seed=s) for s in seeds]),
         _plane_row("hexagonal lattice", [hex_lattice(26, 30)]),
     ]
-    print()
-    print("| set | n | seeds | δ_min | δ_avg | Q6 | ν_eff | Ω |")
-    print("|---|---|---|---|---|---|---|---|")
+    if lines:
+        lines.append("")
+    lines += ["| set | n | seeds | δ_min | δ_avg | Q6 | ν_eff | Ω |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        print(
+        lines.append(
             f"| {r['set']} | {r['n']} | {r['seeds']} | {r['delta_min']:.3f} | {r['delta_avg']:.3f} | "
             f"{r['q6']:.3f} | {r['nu_eff']:.3f} | {r['omega']:.3f} |"
         )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(
-        json.dumps(
-            {
-                "machine": platform.platform(),
-                "processor": platform.processor(),
-                "bunny": timings,
-                "plane": rows,
-            },
-            indent=1,
-            default=float,
-        )
-    )
-    print(f"\nwritten {args.out}")
+    table = "\n".join(lines)
+    print(table)
+    title = "Analysis: its speed on the bunny, reference point sets on the square"
+    _common.write_results(args.out, title, {"bunny": timings, "plane": rows}, table, info)
 
 
 if __name__ == "__main__":

@@ -6,22 +6,20 @@ abstraction (Fig. 17) and object placement with sizes (Figs. 1 and 15).
 Stippling: the data_gen test image (240 x 160), 20,000 dots, both colour models.
 Abstraction: the data_gen three-class scatter at the Fig. 17 counts, 1/30 kept.
 Placement: 62/250/1000 on the unit square (Fig. 1) and 200/1000/1000 on spot (Fig. 15).
+Writes ``benchmarks/results/bench_applications.json`` and ``.md`` (``--out``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
+import _common
 import numpy as np
 from scipy.ndimage import gaussian_filter
 from scipy.spatial import cKDTree
-
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
 
 
 def _nearest(points):
@@ -31,7 +29,7 @@ def _nearest(points):
 
 def stipple_rows(seed: int = 0) -> list[dict]:
     from data_gen.images import gradient_patch_image
-    from surfwbn.stipple import decompose, stipple_image
+    from surfwbn.apps.stipple import decompose, stipple_image
 
     rgb = gradient_patch_image(240, 160, seed=0)
     rows = []
@@ -81,7 +79,7 @@ def stipple_rows(seed: int = 0) -> list[dict]:
 
 def abstract_rows(seed: int = 0) -> list[dict]:
     from data_gen.scatter import three_class_scatter
-    from surfwbn.abstract import abstract_scatter
+    from surfwbn.apps.abstract import abstract_scatter
 
     points, labels = three_class_scatter(seed=0)
     start = time.perf_counter()
@@ -125,8 +123,8 @@ def _delta_avg(points: np.ndarray, area: float) -> float:
 
 
 def place_rows(seed: int = 0) -> list[dict]:
+    from surfwbn.apps.placement import overlap_ratios, place_objects
     from surfwbn.io import bundled_mesh_path, load_surface
-    from surfwbn.placement import overlap_ratios, place_objects
     from surfwbn.surface import unit_square
 
     rows = []
@@ -172,11 +170,43 @@ def place_rows(seed: int = 0) -> list[dict]:
     return rows
 
 
+def _table(rows: list[dict]) -> str:
+    lines = ["| case | counts | time (s) | iterations | result |", "|---|---|---|---|---|"]
+    for row in rows:
+        counts = row["counts"]
+        counts = " / ".join(str(c) for c in (counts.values() if isinstance(counts, dict) else counts))
+        if row["case"].startswith("stipple"):
+            result = (
+                f"share off by at most {100 * row['max_share_error']:.4f} %; density correlation "
+                f"≥ {row['min_density_correlation']:.4f}; δ_min over random's: class "
+                f"≥ {row['min_class_delta_min_over_random']:.1f}×, union "
+                f"{row['union_delta_min_over_random']:.0f}×"
+            )
+        elif row["case"].startswith("abstract"):
+            errors = " / ".join(f"{e:.3f}" for e in row["binned_error"])
+            randoms = " / ".join(f"{e:.3f}" for e in row["random_binned_error"])
+            result = (
+                f"binned error {errors} (random subsets {randoms}); union nearest-neighbour distance "
+                f"{row['union_nn_mean_over_random']:.2f}× a random subset's, "
+                f"{row['union_nn_p01_over_random']:.1f}× at the 1st percentile"
+            )
+        else:
+            result = (
+                "after sampling, closest pair between classes "
+                f"{row['sampled_min_ratio_between_classes']:.2f} (r_a + r_b), within a class "
+                f"{row['sampled_min_ratio_within_classes']:.2f} (2r); "
+                f"separation moved {row['moved_by_separation']}"
+            )
+        lines.append(f"| {row['case']} | {counts} | {row['seconds']:.1f} | {row['iterations']} | {result} |")
+    return "\n".join(lines)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=HERE / "results" / "applications.json")
+    parser.add_argument("--out", type=Path, default=_common.RESULTS / "bench_applications.json")
     parser.add_argument("--only", choices=("stipple", "abstract", "place"))
     args = parser.parse_args()
+    info = _common.machine()
     runs = {"stipple": stipple_rows, "abstract": abstract_rows, "place": place_rows}
     rows = []
     for name, run in runs.items():
@@ -184,8 +214,10 @@ def main() -> int:
             for row in run():
                 rows.append(row)
                 print(json.dumps(row))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(rows, indent=1) + "\n")
+    table = _table(rows)
+    print(table)
+    title = "The paper's applications: stippling, scatterplot abstraction, object placement"
+    _common.write_results(args.out, title, {"rows": rows}, table, info)
     return 0
 
 

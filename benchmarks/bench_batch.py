@@ -11,23 +11,21 @@ plan_batch, dask_client, run_batch); with ``--repeats`` the order alternates. Re
 cluster's start-up, the sampling time (first submission to last result) and shapes per
 minute over each, the mean wall and CPU time of one shape on its worker, and the
 concurrency (the shapes' wall times summed over the sampling time: how many ran at once);
-the 1-minute load average before each run says how busy the machine was.
+the 1-minute load average before each run says how busy the machine was. Writes
+``benchmarks/results/bench_batch.json`` and ``.md`` (``--out``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import _common
 import numpy as np
-
-HERE = Path(__file__).resolve().parent
-DEFAULT_MESHES = HERE.parents[1] / "shared" / "data" / "meshes"
 
 
 def make_primitives(folder: Path, count: int, seed: int = 0) -> list[Path]:
@@ -85,7 +83,10 @@ def run_once(pattern: str, out_dir: Path, n: int, workers: int) -> dict:
         "mean_task_seconds": float(np.mean([r["seconds"] for r in records])),
         "mean_task_cpu_seconds": float(np.mean([r["cpu_seconds"] for r in records])),
         "concurrency": float(np.sum([r["seconds"] for r in records]) / summary.seconds),
-        "tasks": [{k: r[k] for k in ("output", "seconds", "cpu_seconds", "worker")} for r in records],
+        "tasks": [
+            {"output": Path(r["output"]).name, **{k: r[k] for k in ("seconds", "cpu_seconds", "worker")}}
+            for r in records
+        ],
     }
 
 
@@ -95,9 +96,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--shapes", type=int, default=24, help="primitive meshes (default 24)")
     parser.add_argument("--workers", default="1,2", help="worker counts to compare (default 1,2)")
     parser.add_argument("--repeats", type=int, default=1, help="runs per worker count, order alternating")
-    parser.add_argument("--meshes", type=Path, help=f"also the meshes of this folder, e.g. {DEFAULT_MESHES}")
-    parser.add_argument("--out", type=Path, default=HERE / "results" / "bench_batch.json")
+    parser.add_argument("--meshes", type=Path, help="also the meshes of this folder, e.g. the shared meshes")
+    parser.add_argument("--out", type=Path, default=_common.RESULTS / "bench_batch.json")
     args = parser.parse_args(argv)
+    info = _common.machine()
     worker_counts = [int(w) for w in args.workers.split(",")]
 
     rows = []
@@ -117,10 +119,9 @@ def main(argv: list[str] | None = None) -> int:
 
     columns = ["workers", "shapes", "n", "load avg", "cluster start (s)", "sampling (s)"]
     columns += ["task (s)", "task CPU (s)", "concurrency", "shapes/min", "shapes/min incl. start"]
-    print("| " + " | ".join(columns) + " |")
-    print("|" + "---|" * len(columns))
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for row in rows:
-        print(
+        lines.append(
             f"| {row['workers']} | {row['shapes']} | {row['n']} | {row['load_average_before']:.1f} | "
             f"{row['cluster_seconds']:.1f} | {row['sampling_seconds']:.1f} | "
             f"{row['mean_task_seconds']:.2f} | {row['mean_task_cpu_seconds']:.2f} | "
@@ -134,11 +135,13 @@ def main(argv: list[str] | None = None) -> int:
     if len(worker_counts) > 1:
         first, last = worker_counts[0], worker_counts[-1]
         means = ", ".join(f"{w} worker(s) {r:.1f}" for w, r in rate.items())
-        print(f"mean shapes/min while sampling: {means}; {last} vs {first}: {rate[last] / rate[first]:.2f}x")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
+        speedup = rate[last] / rate[first]
+        lines += ["", f"Mean shapes/min while sampling: {means}; {last} against {first}: {speedup:.2f}×."]
+    table = "\n".join(lines)
+    print(table)
     meta = {"cpu_count": os.cpu_count(), "extra_meshes": [p.name for p in extra]}
-    args.out.write_text(json.dumps({"meta": meta, "rows": rows, "mean_shapes_per_minute": rate}, indent=2))
-    print(f"-> {args.out}")
+    data = {"meta": meta, "rows": rows, "mean_shapes_per_minute": rate}
+    _common.write_results(args.out, "Batch throughput on a local Dask cluster", data, table, info)
     return 0
 
 

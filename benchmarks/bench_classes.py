@@ -5,23 +5,22 @@ conflicts ratio of Fig. 9 against eps.
 
 Table II: 512 samples per class, sampling ratio 1/16, 2 classes (and their union),
 3 classes (every subset), 7 classes (and their union); the paper's GPU figures beside.
-Each case runs in a fresh process so that its peak memory is its own.
+Each case runs in a fresh process so that its peak memory is its own. Writes
+``benchmarks/results/bench_classes.json`` and ``.md`` (``--out``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing
 import resource
 import sys
 import time
 from pathlib import Path
 
+import _common
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-DEFAULT_MESHES = HERE.parents[1] / "shared" / "data" / "meshes"
 PAPER_TABLE_II = {2: (14.670, 128.11), 3: (37.553, 288.11), 7: (212.133, 448.31)}
 
 
@@ -86,9 +85,10 @@ def _run(case: dict) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--meshes", type=Path, default=DEFAULT_MESHES)
-    parser.add_argument("--out", type=Path, default=HERE / "results" / "classes.json")
+    parser.add_argument("--meshes", type=Path, default=_common.shared_meshes_dir())
+    parser.add_argument("--out", type=Path, default=_common.RESULTS / "bench_classes.json")
     args = parser.parse_args(argv)
+    info = _common.machine()
     table_ii = [
         {
             "group": "table2",
@@ -110,9 +110,9 @@ def main(argv: list[str] | None = None) -> int:
         }
         for eps in (0.05, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0)
     ]
-    bunny = args.meshes / "stanford-bunny.obj"
+    bunny = _common.find_mesh(args.meshes, "stanford-bunny.obj")
     figure_11 = []
-    if bunny.is_file():
+    if bunny is not None:
         figure_11 = [
             {"group": "fig11", "mesh": str(bunny), "counts": counts, "combos": "union"}
             for counts in ([2000, 2000], [2000], [4000])
@@ -127,44 +127,51 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
 
-    print("Table II (512 per class, ratio 1/16)")
-    print(
-        f"{'classes':>8}{'time s':>9}{'paper s':>9}{'MB':>7}{'paper MB':>10}{'iter':>6}"
-        f"{'class d_avg':>13}{'union d_avg':>13}"
-    )
+    lines = [
+        "Table II (512 per class, sampling ratio 1/16):",
+        "",
+        "| classes | time (s) | paper GPU (s) | peak MB | paper MB | iterations "
+        "| mean class δ_avg | union δ_avg |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for row in rows:
         if row["group"] == "table2":
             k = len(row["counts"])
             paper_s, paper_mb = PAPER_TABLE_II[k]
             class_avg = np.mean([c["delta_avg"] for c in row["classes"]])
-            print(
-                f"{k:>8}{row['seconds']:>9.2f}{paper_s:>9.2f}{row['peak_memory_mb']:>7.0f}{paper_mb:>10.0f}"
-                f"{row['iterations']:>6}{class_avg:>13.3f}{row['union']['delta_avg']:>13.3f}"
+            lines.append(
+                f"| {k} | {row['seconds']:.2f} | {paper_s:.2f} | {row['peak_memory_mb']:.0f} "
+                f"| {paper_mb:.0f} | {row['iterations']} | {class_avg:.3f} "
+                f"| {row['union']['delta_avg']:.3f} |"
             )
-    print("\nConflicts ratio, two classes of 500 on the square (plan barycentres / Voronoi centroids)")
+    lines += [
+        "",
+        "Conflicts ratio R, two classes of 500 on the square:",
+        "",
+        "| ε | R (plan barycentres) | R (Voronoi centroids) | union δ_avg |",
+        "|---|---|---|---|",
+    ]
     for row in rows:
         if row["group"] == "conflicts":
-            print(
-                f"  eps {row['eps']:<5} R = {row['plan_conflicts_ratio']:.3f} / {row['conflicts_ratio']:.3f}"
-                f"  union delta_avg {row['union']['delta_avg']:.3f}"
+            lines.append(
+                f"| {row['eps']} | {row['plan_conflicts_ratio']:.3f} | {row['conflicts_ratio']:.3f} "
+                f"| {row['union']['delta_avg']:.3f} |"
             )
     if figure_11:
-        print("\nBunny (Fig. 11): delta_min / delta_avg")
+        lines += ["", "Bunny (Fig. 11), δ_min / δ_avg:", "", "| counts | classes | union | time (s) |"]
+        lines.append("|---|---|---|---|")
         for row in rows:
             if row["group"] == "fig11":
-                parts = [
-                    f"class {c}: {s['delta_min']:.3f} / {s['delta_avg']:.3f}"
-                    for c, s in enumerate(row["classes"])
-                ]
+                parts = ", ".join(f"{s['delta_min']:.3f} / {s['delta_avg']:.3f}" for s in row["classes"])
                 union = row["union"]
-                print(
-                    f"  {row['counts']}: "
-                    + ", ".join(parts)
-                    + f", union: {union['delta_min']:.3f} / {union['delta_avg']:.3f}"
-                    f" ({row['seconds']:.1f} s)"
+                lines.append(
+                    f"| {row['counts']} | {parts} | {union['delta_min']:.3f} / {union['delta_avg']:.3f} "
+                    f"| {row['seconds']:.1f} |"
                 )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(rows, indent=2))
+    table = "\n".join(lines)
+    print(table)
+    title = "Several classes: Table II, the conflicts ratio, the bunny's Fig. 11"
+    _common.write_results(args.out, title, {"rows": rows}, table, info)
     return 0
 
 

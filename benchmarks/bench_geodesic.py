@@ -14,23 +14,22 @@ pairs close on the surface, or only across a crease, a gap or a thin part?
 
     python benchmarks/bench_geodesic.py [--meshes DIR] [--sizes 5000,20000] [--out FILE]
     python benchmarks/bench_geodesic.py --sizes "" --closest fandisk,cow
+
+Writes ``benchmarks/results/bench_geodesic.json`` and ``.md`` (``--out``), the closest-pairs
+check alone ``bench_geodesic_closest.*`` beside them.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing
-import platform
 import resource
 import sys
 import time
 from pathlib import Path
 
+import _common
 import numpy as np
-
-HERE = Path(__file__).resolve().parent
-DEFAULT_MESHES = HERE.parents[1] / "shared" / "data" / "meshes"
 
 
 def _run_case(case: dict) -> dict:
@@ -139,35 +138,51 @@ def _closest_pairs(case: dict) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--meshes", type=Path, default=DEFAULT_MESHES, help="folder with stanford-bunny.obj")
+    parser.add_argument(
+        "--meshes", type=Path, default=_common.shared_meshes_dir(), help="folder with stanford-bunny.obj"
+    )
     parser.add_argument("--sizes", default="5000,20000", help="sample counts")
     parser.add_argument("--closest", default="", help="meshes for the closest-pairs check, e.g. fandisk,cow")
-    parser.add_argument("--out", type=Path, default=HERE / "results" / "geodesic.json")
+    parser.add_argument("--out", type=Path, default=_common.RESULTS / "bench_geodesic.json")
     args = parser.parse_args(argv)
-    bunny = args.meshes / "stanford-bunny.obj"
-    if not bunny.is_file():
-        print(f"bunny not found in {args.meshes}", file=sys.stderr)
+    info = _common.machine()
+    bunny = _common.find_mesh(args.meshes, "stanford-bunny.obj")
+    if bunny is None:
+        print(f"stanford-bunny.obj not found in {args.meshes}", file=sys.stderr)
         return 1
     sizes = [int(v) for v in args.sizes.split(",") if v]
     context = multiprocessing.get_context("spawn")
     closest = []
+    lines = [
+        "| mesh | metric | δ_min | δ_p01 | δ_avg | cap cv "
+        "| closest pairs: chord / d_hex | along the surface / d_hex |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for name in filter(None, args.closest.split(",")):
         for metric in ("euclidean", "geodesic"):
-            case = {"metric": metric, "mesh": str(args.meshes / f"{name}.obj"), "n": 5000, "pairs": 15}
+            mesh = _common.find_mesh(args.meshes, f"{name}.obj")
+            if mesh is None:
+                print(f"{name}.obj not found in {args.meshes}", file=sys.stderr)
+                return 1
+            case = {"metric": metric, "mesh": str(mesh), "n": 5000, "pairs": 15}
             with context.Pool(1) as pool:
                 closest.append(pool.apply(_closest_pairs, (case,)))
             row = closest[-1]
-            print(
-                f"{name} {metric}: d_min {row['delta_min']:.3f} d_p01 {row['delta_p01']:.3f} "
-                f"d_avg {row['delta_avg']:.3f} cap cv {row['capacity_cv']:.3f}\n"
-                f"  15 closest pairs, straight line / d_hex: "
+            lines.append(
+                f"| {name} | {metric} | {row['delta_min']:.3f} | {row['delta_p01']:.3f} "
+                f"| {row['delta_avg']:.3f} | {row['capacity_cv']:.3f} | "
                 + " ".join(f"{v:.2f}" for v in row["closest_chords"])
-                + "\n  the same pairs along the surface / d_hex: "
+                + " | "
                 + " ".join(f"{v:.2f}" for v in row["closest_along_surface"])
+                + " |"
             )
+            print(lines[-1], file=sys.stderr)
     if not sizes:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.with_name("geodesic_closest.json").write_text(json.dumps(closest, indent=2))
+        table = "\n".join(lines)
+        print(table)
+        path = args.out.with_name(f"{args.out.stem}_closest.json")
+        title = "Closest pairs along the surface, Euclidean and geodesic costs"
+        _common.write_results(path, title, {"rows": closest}, table, info)
         return 0
     rows = []
     for n in sizes:
@@ -178,33 +193,32 @@ def main(argv: list[str] | None = None) -> int:
     with context.Pool(1) as pool:
         heat = pool.apply(_heat_method, (str(bunny), sizes))
 
-    header = (
-        f"{'n':>6} {'metric':<10}{'setup s':>8}{'s/iter':>8}{'iter':>5}{'total s':>8}{'MB':>6}"
-        f"{'exc/q':>6}{'d_min':>7}{'d_p01':>7}{'d_avg':>7}{'cap cv':>7}"
-    )
-    print(header)
-    print("-" * len(header))
+    table = [
+        "| n | metric | set-up s | s / iteration | iterations | total s | peak MB | exceptions / quad point "
+        "| δ_min | δ_p01 | δ_avg | cap cv |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for row in rows:
-        print(
-            f"{row['n']:>6} {row['metric']:<10}{row['setup_seconds']:>8.2f}"
-            f"{row['seconds_per_iteration']:>8.3f}"
-            f"{row['iterations']:>5}{row['total_seconds']:>8.1f}{row['peak_memory_mb']:>6.0f}"
-            f"{row['exceptions_per_quad_point']:>6.1f}{row['delta_min']:>7.3f}{row['delta_p01']:>7.3f}"
-            f"{row['delta_avg']:>7.3f}{row['capacity_cv']:>7.3f}"
+        table.append(
+            f"| {row['n']} | {row['metric']} | {row['setup_seconds']:.2f} "
+            f"| {row['seconds_per_iteration']:.3f} | {row['iterations']} | {row['total_seconds']:.1f} "
+            f"| {row['peak_memory_mb']:.0f} "
+            f"| {row['exceptions_per_quad_point']:.1f} | {row['delta_min']:.3f} | {row['delta_p01']:.3f} "
+            f"| {row['delta_avg']:.3f} | {row['capacity_cv']:.3f} |"
         )
-    print(
-        f"heat method (potpourri3d) on the bunny: factorisation {heat['build_seconds']:.2f} s, "
+    table += [
+        "",
+        f"Heat method (potpourri3d) on the bunny: factorisation {heat['build_seconds']:.2f} s, "
         f"{1e3 * heat['seconds_per_source']:.1f} ms per source; one source per quadrature point: "
-        + ", ".join(f"n={n}: {s:.0f} s" for n, s in heat["table_seconds"].items())
-    )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    machine = {
-        "python": platform.python_version(),
-        "machine": platform.machine(),
-        "cpus": multiprocessing.cpu_count(),
-    }
-    args.out.write_text(json.dumps({"machine": machine, "rows": rows, "heat_method": heat}, indent=2))
-    print(f"wrote {args.out}", file=sys.stderr)
+        + ", ".join(f"n = {n}: {s:.0f} s" for n, s in heat["table_seconds"].items())
+        + ".",
+    ]
+    if closest:
+        table += ["", *lines]
+    text = "\n".join(table)
+    print(text)
+    data = {"rows": rows, "heat_method": heat, "closest": closest}
+    _common.write_results(args.out, "Geodesic costs against Euclidean ones on the bunny", data, text, info)
     return 0
 
 

@@ -6,7 +6,8 @@ point-cloud mode, and compared with mesh-mode sampling at the same n: capacity c
 the true mesh (nearest-sample assignment of a dense exact-area refinement), over the whole
 surface and away from the mesh's open borders, the holes found in the scan, the samples'
 distance to the true mesh over d_hex, delta_min / delta_avg, and the times of reading the
-cloud (normals, outliers, areas) and of sampling. Prints a table, writes JSON.
+cloud (normals, outliers, areas) and of sampling. Prints a table and writes it with the
+JSON to ``benchmarks/results/bench_pointcloud.json`` and ``.md`` (``--out``).
 
     python benchmarks/bench_pointcloud.py [--meshes DIR] [-n 2000] [--points 40000] [--out FILE]
 """
@@ -14,17 +15,12 @@ cloud (normals, outliers, areas) and of sampling. Prints a table, writes JSON.
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import sys
 import time
 from pathlib import Path
 
+import _common
 import numpy as np
-
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
-DEFAULT_MESHES = HERE.parents[1] / "shared" / "data" / "meshes"
 
 
 def _border_points(surface) -> np.ndarray:
@@ -70,23 +66,25 @@ def main() -> int:
 
     from data_gen.scans import make_scan
     from surfwbn.io import bundled_mesh_path, load_surface
-    from surfwbn.pointset import make_point_surface
+    from surfwbn.pointcloud import make_point_surface
     from surfwbn.sampler import sample_surface
     from surfwbn.surface import make_surface
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--meshes", type=Path, default=DEFAULT_MESHES)
+    parser.add_argument("--meshes", type=Path, default=_common.shared_meshes_dir())
     parser.add_argument("-n", type=int, default=2000)
     parser.add_argument("--points", type=int, default=40000)
-    parser.add_argument("--out", type=Path, default=HERE / "results" / "bench_pointcloud.json")
+    parser.add_argument("--out", type=Path, default=_common.RESULTS / "bench_pointcloud.json")
     args = parser.parse_args()
+    info = _common.machine()
     sphere = trimesh.creation.icosphere(subdivisions=6)
     meshes = {
         "sphere": make_surface(sphere.vertices, sphere.faces),
         "spot": load_surface(bundled_mesh_path()),
     }
-    if (args.meshes / "stanford-bunny.obj").is_file():
-        meshes["bunny"] = load_surface(args.meshes / "stanford-bunny.obj")
+    bunny = _common.find_mesh(args.meshes, "stanford-bunny.obj")
+    if bunny is not None:
+        meshes["bunny"] = load_surface(bunny)
     cases = [(name, "10x denser half", args.points, {"density_ratio": 10.0}) for name in meshes]
     if "bunny" in meshes:
         # four times the points: the sparse half resolves the rims of the bunny's holes
@@ -118,17 +116,17 @@ def main() -> int:
                 )[1].mean()
             )
         rows.append(row)
-    print(
+    lines = [
         "| mesh | scan | points | holes | cloud cap cv (inner) | mesh cap cv (inner) "
-        "| dist / d_hex mean, p99 | cloud δmin / δavg | read s | sample s |"
-    )
-    print("|" + "---|" * 10)
+        "| dist / d_hex mean, p99 | cloud δmin / δavg | read s | sample s |",
+        "|" + "---|" * 10,
+    ]
     for row in rows:
         c, m = row["cloud"], row["mesh_mode"]
         extra = ""
         if "scan_distance_mean" in row:
             extra = f" ({c['distance_raw_mean'] / row['scan_distance_mean']:.2f} × the scan's)"
-        print(
+        lines.append(
             f"| {row['mesh']} | {row['scan']} | {row['points']} | {row['holes']} | "
             f"{c['capacity_cv']:.3f} ({c['capacity_cv_inner']:.3f}) | "
             f"{m['capacity_cv']:.3f} ({m['capacity_cv_inner']:.3f}) | "
@@ -136,8 +134,10 @@ def main() -> int:
             f"{c['delta_min']:.3f} / {c['delta_avg']:.3f} | "
             f"{row['read_seconds']:.1f} | {row['sample_seconds']:.1f} |"
         )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"machine": platform.platform(), "rows": rows}, indent=2))
+    table = "\n".join(lines)
+    print(table)
+    title = "Point clouds: scans sampled as clouds against their meshes"
+    _common.write_results(args.out, title, {"rows": rows}, table, info)
     return 0
 
 

@@ -2,13 +2,14 @@
 
 For the bunny and spot, scans of 40,000 points with Gaussian noise of 0.5 % and 1 % of the
 bounding-box diagonal (``data_gen.scans``, seed 0) are reconstructed three ways with the
-same screened Poisson reconstruction and trimming (:func:`surfwbn.reconstruction.
+same screened Poisson reconstruction and trimming (:func:`surfwbn.apps.reconstruction.
 poisson_reconstruct`): from the raw scan (open3d normals), from an open3d voxel
 downsampling of about n points (normals estimated on it), and from n WBN samples (normals
 of the MLS surface). Against the ground-truth mesh, with 100,000 area-uniform points on
 each surface: two-sided Chamfer distance (mean of the two mean nearest distances) and
 Hausdorff distance, both over the diagonal, and normal consistency (mean |n . n_true| at
-the nearest true point). Prints a table, writes JSON.
+the nearest true point). Prints a table and writes it with the JSON to
+``benchmarks/results/bench_reconstruct.json`` and ``.md`` (``--out``).
 
     python benchmarks/bench_reconstruct.py [--meshes DIR] [-n 4000] [--points 40000] [--out FILE]
 """
@@ -16,17 +17,12 @@ the nearest true point). Prints a table, writes JSON.
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import sys
 import time
 from pathlib import Path
 
+import _common
 import numpy as np
-
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
-DEFAULT_MESHES = HERE.parents[1] / "shared" / "data" / "meshes"
 
 
 def _compare(vertices, faces, truth, diagonal: float) -> dict:
@@ -62,20 +58,22 @@ def _voxel_cloud(points: np.ndarray, n: int) -> np.ndarray:
 
 def main() -> int:
     from data_gen.scans import make_scan
+    from surfwbn.apps.reconstruction import poisson_reconstruct
     from surfwbn.io import bundled_mesh_path, load_surface
-    from surfwbn.pointset import estimate_normals, make_point_surface
-    from surfwbn.reconstruction import poisson_reconstruct
+    from surfwbn.pointcloud import estimate_normals, make_point_surface
     from surfwbn.sampler import sample_surface
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--meshes", type=Path, default=DEFAULT_MESHES)
+    parser.add_argument("--meshes", type=Path, default=_common.shared_meshes_dir())
     parser.add_argument("-n", type=int, default=4000)
     parser.add_argument("--points", type=int, default=40000)
-    parser.add_argument("--out", type=Path, default=HERE / "results" / "bench_reconstruct.json")
+    parser.add_argument("--out", type=Path, default=_common.RESULTS / "bench_reconstruct.json")
     args = parser.parse_args()
+    info = _common.machine()
     meshes = {"spot": load_surface(bundled_mesh_path())}
-    if (args.meshes / "stanford-bunny.obj").is_file():
-        meshes["bunny"] = load_surface(args.meshes / "stanford-bunny.obj")
+    bunny = _common.find_mesh(args.meshes, "stanford-bunny.obj")
+    if bunny is not None:
+        meshes["bunny"] = load_surface(bunny)
     rows = []
     for name, truth in meshes.items():
         diagonal = float(np.linalg.norm(np.ptp(truth.vertices, axis=0)))
@@ -106,16 +104,20 @@ def main() -> int:
                 if method == "wbn":
                     row.update(normals_seconds=normals_seconds, sampling_seconds=sampling_seconds)
                 rows.append(row)
-    print("| mesh | σ | input | points | Chamfer | Hausdorff | normal cons. | pieces (raw) | watertight |")
-    print("|" + "---|" * 9)
+    lines = [
+        "| mesh | σ | input | points | Chamfer | Hausdorff | normal cons. | pieces (raw) | watertight |",
+        "|" + "---|" * 9,
+    ]
     for row in rows:
-        print(
+        lines.append(
             f"| {row['mesh']} | {row['noise']:.3f} | {row['method']} | {row['points']} | "
             f"{row['chamfer']:.5f} | {row['hausdorff']:.4f} | {row['normal_consistency']:.4f} | "
             f"{row['components']} ({row['raw_components']}) | {row['watertight']} |"
         )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"machine": platform.platform(), "rows": rows}, indent=2))
+    table = "\n".join(lines)
+    print(table)
+    title = "Poisson reconstruction of noisy scans: raw scan, voxel cloud, WBN samples"
+    _common.write_results(args.out, title, {"rows": rows}, table, info)
     return 0
 
 

@@ -6,21 +6,19 @@ a change of n costs (``set_count``: quadrature, measures, projector) and the Ope
 Poisson-disk peer of the side-by-side view.
 
     python benchmarks/bench_viewer.py [--mesh FILE] [--n 5000] [--steps 30] [--out FILE]
+
+Writes ``benchmarks/results/bench_viewer.json`` and ``.md`` (``--out``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import sys
 import time
 from pathlib import Path
 
+import _common
 import numpy as np
-
-HERE = Path(__file__).resolve().parent
-DEFAULT_MESH = HERE.parents[1] / "shared" / "data" / "meshes" / "stanford-bunny.obj"
 
 
 def _seconds(action) -> tuple[float, object]:
@@ -41,13 +39,19 @@ def _summary(times: list[float]) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--mesh", type=Path, default=DEFAULT_MESH, help="mesh file (default: the bunny)")
+    parser.add_argument(
+        "--mesh",
+        type=Path,
+        default=_common.shared_mesh("stanford-bunny.obj"),
+        help="mesh file (default: the bunny)",
+    )
     parser.add_argument("--n", type=int, default=5000, help="samples (default 5000)")
     parser.add_argument("--steps", type=int, default=30, help="steps timed (default 30)")
-    parser.add_argument("--out", type=Path, default=HERE / "results" / "viewer.json")
+    parser.add_argument("--out", type=Path, default=_common.RESULTS / "bench_viewer.json")
     args = parser.parse_args(argv)
-    if not args.mesh.is_file():
-        print(f"mesh not found: {args.mesh}", file=sys.stderr)
+    info = _common.machine()
+    if args.mesh is None or not args.mesh.is_file():
+        print(f"mesh not found: {args.mesh or 'stanford-bunny.obj in the shared meshes'}", file=sys.stderr)
         return 1
 
     import surfwbn_viewer as viewer
@@ -85,22 +89,23 @@ def main(argv: list[str] | None = None) -> int:
         "redraw, capacity colours": _summary(coloured),
         "Open3D peer (side by side on)": {"median_s": peer, "count": 1},
     }
-    print(
+    lines = [
         f"{args.mesh.stem}, n = {args.n}: steps of iterations 1-{args.steps}, "
-        f"frames of iterations {args.steps + 1}-{2 * args.steps}"
-    )
-    print(f"{'what':<32}{'median s':>10}{'mean s':>9}{'max s':>8}")
+        f"frames of iterations {args.steps + 1}-{2 * args.steps}.",
+        "",
+        "| what | median s | mean s | max s |",
+        "|---|---|---|---|",
+    ]
     for name, row in rows.items():
         mean = f"{row['mean_s']:.3f}" if "mean_s" in row else ""
         high = f"{row['max_s']:.3f}" if "max_s" in row else ""
-        print(f"{name:<32}{row['median_s']:>10.3f}{mean:>9}{high:>8}")
+        lines.append(f"| {name} | {row['median_s']:.3f} | {mean} | {high} |")
     median_frame = rows["frame (step + redraw)"]["median_s"]
-    print(f"animation: {1 / median_frame:.1f} frames per second")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    machine = {"python": platform.python_version(), "machine": platform.machine()}
-    result = {"mesh": args.mesh.stem, "n": args.n, "machine": machine, "rows": rows, "peer_n": len(side.peer)}
-    args.out.write_text(json.dumps(result, indent=2))
-    print(f"wrote {args.out}", file=sys.stderr)
+    lines += ["", f"Animation: {1 / median_frame:.1f} frames per second."]
+    table = "\n".join(lines)
+    print(table)
+    result = {"mesh": args.mesh.stem, "n": args.n, "rows": rows, "peer_n": len(side.peer)}
+    _common.write_results(args.out, "Viewer responsiveness", result, table, info)
     return 0
 
 

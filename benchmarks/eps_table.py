@@ -5,22 +5,23 @@ the table gives the mean delta_min, delta_avg (points within 0.05 of the border 
 and Q6, next to the paper's rows. The runs keep the transport's own spacing
 (``min_distance=None``): the final separation would hide the clumping at large eps.
 
-    python benchmarks/eps_table.py [--seeds 3] [--out FILE]
+    python benchmarks/eps_table.py [--seeds 3] [--eps 0.15,0.25] [--out FILE]
+
+Writes ``benchmarks/results/eps_table.json`` and ``.md`` (``--out``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
+import _common
 import numpy as np
 
 import surfwbn
 from surfwbn.analysis import bond_orientational_order, interior_mask_square, spacing_stats
 
-HERE = Path(__file__).resolve().parent
 # Table I of the paper: eps -> (delta_min, delta_avg, Q6)
 PAPER = {
     "1/40": (0.012, 0.508, 0.367),
@@ -38,10 +39,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--eps", default="0.1,0.15,0.2,0.25,0.3,0.4,0.6,1.0,2.0")
-    parser.add_argument("--out", type=Path, default=HERE / "results" / "eps_table.json")
+    parser.add_argument("--out", type=Path, default=_common.RESULTS / "eps_table.json")
     args = parser.parse_args(argv)
+    info = _common.machine()
     rows = []
-    print(f"{'eps':>6}{'d_min':>8}{'d_avg':>8}{'Q6':>7}{'iter':>6}")
+    lines = [
+        f"Unit square, n = 1024, means over seeds 0-{args.seeds - 1}, "
+        "points within 0.05 of the border excluded.",
+        "",
+        "| ε (surfwbn) | δ_min | δ_avg | Q6 | iterations |",
+        "|---|---|---|---|---|",
+    ]
     for eps in (float(v) for v in args.eps.split(",")):
         stats = []
         for seed in range(args.seeds):
@@ -54,12 +62,14 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(
             {"eps": eps, "delta_min": mean[0], "delta_avg": mean[1], "q6": mean[2], "iterations": mean[3]}
         )
-        print(f"{eps:>6.2f}{mean[0]:>8.3f}{mean[1]:>8.3f}{mean[2]:>7.3f}{mean[3]:>6.0f}")
-    print("\npaper (Table I):")
-    for eps, (dmin, davg, q6) in PAPER.items():
-        print(f"{eps:>6}{dmin:>8.3f}{davg:>8.3f}{q6:>7.3f}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"n": 1024, "seeds": args.seeds, "rows": rows, "paper": PAPER}, indent=2))
+        lines.append(f"| {eps:.2f} | {mean[0]:.3f} | {mean[1]:.3f} | {mean[2]:.3f} | {mean[3]:.0f} |")
+        print(lines[-1], file=sys.stderr)
+    lines += ["", "The paper's Table I:", "", "| ε (paper) | δ_min | δ_avg | Q6 |", "|---|---|---|---|"]
+    lines += [f"| {eps} | {dmin:.3f} | {davg:.3f} | {q6:.3f} |" for eps, (dmin, davg, q6) in PAPER.items()]
+    table = "\n".join(lines)
+    print(table)
+    data = {"n": 1024, "seeds": args.seeds, "rows": rows, "paper": PAPER}
+    _common.write_results(args.out, "ε against the paper's Table I", data, table, info)
     return 0
 
 

@@ -26,27 +26,24 @@ Sections (``--skip`` any of them):
 - ``classes``: Table II, 512 per class, ratio 1/16, 2, 3 (every subset) and 7 classes,
   against the paper's GPU figures (quick: 2 classes).
 
-Writes ``run_all.json`` and ``run_all.md`` (``run_all_quick.*`` with ``--quick``) to the
-output folder. The quick variant's quality figures are checked by the test suite
-(``tests/test_benchmarks.py``); its times are reported, never checked.
+Writes ``run_all.json`` and ``run_all.md`` (``run_all_quick.*`` with ``--quick``) to
+``benchmarks/results/`` (``--out-dir``), headed by the machine. The quick variant's
+quality figures are checked by the test suite (``tests/test_benchmarks.py``); its times
+are reported, never checked.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing
-import os
-import platform
 import resource
 import sys
 import time
 from pathlib import Path
 
+import _common
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-DEFAULT_MESHES = HERE.parents[1] / "shared" / "data" / "meshes"
 PAPER_TABLE_II = {2: (14.670, 128.11), 3: (37.553, 288.11), 7: (212.133, 448.31)}
 PEERS = ("open3d", "pcu", "meshlab")
 
@@ -259,34 +256,6 @@ def fit_exponent(sizes, values) -> float:
     return float(slope)
 
 
-def _machine() -> dict:
-    try:
-        with open("/proc/cpuinfo") as handle:
-            cpu = next(
-                (line.split(":", 1)[1].strip() for line in handle if line.startswith("model name")), ""
-            )
-    except OSError:
-        cpu = platform.processor()
-    try:
-        load = os.getloadavg()[0]
-    except OSError:
-        load = float("nan")
-    try:
-        import numba
-
-        threads = numba.config.NUMBA_NUM_THREADS
-    except ImportError:
-        threads = None
-    return {
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "memory_gb": round(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1),
-        "python": platform.python_version(),
-        "numba_threads": threads,
-        "load_average_at_start": round(load, 2),
-    }
-
-
 def _fmt(value, digits=3) -> str:
     if value is None or (isinstance(value, float) and not np.isfinite(value)):
         return ""
@@ -295,13 +264,9 @@ def _fmt(value, digits=3) -> str:
     return str(value)
 
 
-def markdown(rows: list[dict], summary: dict, machine: dict) -> str:
+def markdown(rows: list[dict], summary: dict) -> str:
     """The tables as Markdown."""
-    lines = [
-        f"Machine: {machine['cpu']}, {machine['cores']} cores, {machine['memory_gb']} GB, "
-        f"Python {machine['python']}, load average {machine['load_average_at_start']} at the start.",
-        "",
-    ]
+    lines = []
     peers = {(r["mesh"], r["n"], r["method"]): r for r in rows if "n" in r}
 
     def ratio(row):
@@ -369,13 +334,14 @@ def markdown(rows: list[dict], summary: dict, machine: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="CI-sized cases")
-    parser.add_argument("--meshes", type=Path, default=DEFAULT_MESHES, help="folder with stanford-bunny.obj")
-    parser.add_argument("--out-dir", type=Path, default=HERE / "results")
+    parser.add_argument(
+        "--meshes", type=Path, default=_common.shared_meshes_dir(), help="folder with stanford-bunny.obj"
+    )
+    parser.add_argument("--out-dir", type=Path, default=_common.RESULTS)
     parser.add_argument("--skip", nargs="*", default=[], choices=["core", "scaling", "large", "classes"])
     args = parser.parse_args(argv)
 
-    bunny_path = args.meshes / "stanford-bunny.obj"
-    bunny = bunny_path if bunny_path.is_file() else None
+    bunny = _common.find_mesh(args.meshes, "stanford-bunny.obj")
     if bunny is None:
         print(f"stanford-bunny.obj not found in {args.meshes}: square cases only", file=sys.stderr)
     cases: list[dict] = []
@@ -388,7 +354,7 @@ def main(argv: list[str] | None = None) -> int:
     if "classes" not in args.skip:
         cases += class_cases(args.quick)
 
-    machine = _machine()
+    machine = _common.machine()
     rows = []
     for case in cases:
         row = _in_fresh_process(case)
@@ -419,15 +385,14 @@ def main(argv: list[str] | None = None) -> int:
             )
             row["time_ratio_to_open3d"] = row["seconds"] / peer["seconds"] if peer else None
 
-    table = markdown(rows, summary, machine)
+    table = markdown(rows, summary)
     print(table)
-    args.out_dir.mkdir(parents=True, exist_ok=True)
     stem = "run_all_quick" if args.quick else "run_all"
-    (args.out_dir / f"{stem}.json").write_text(
-        json.dumps({"machine": machine, "summary": summary, "rows": rows}, indent=2)
+    title = "Speed, scale and quality: surfwbn, its peers and the paper's Table II"
+    title += " (quick cases)" if args.quick else ""
+    _common.write_results(
+        args.out_dir / f"{stem}.json", title, {"summary": summary, "rows": rows}, table, machine
     )
-    (args.out_dir / f"{stem}.md").write_text(table + "\n")
-    print(f"wrote {args.out_dir / stem}.json and .md", file=sys.stderr)
     return 0
 
 

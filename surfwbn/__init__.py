@@ -10,9 +10,8 @@ The main entry point is :func:`sample`::
     two.classes
 """
 
-from .api import sample
+from .api import image_density, sample
 from .classes import ClassSpec, class_spec
-from .density import image_density
 from .sampler import SamplerConfig, SampleResult
 from .surface import Surface, make_surface, planar_rectangle, unit_square
 

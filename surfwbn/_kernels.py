@@ -5,9 +5,9 @@ pair costs, the c-transform that builds the kernel, the Sinkhorn matrix-vector p
 and the barycentres. In numpy each of these is a chain of gathers and temporaries of the
 size of the pairs; here each is one pass over the pairs in compressed sparse row order,
 threaded over rows (quadrature points). The Sinkhorn sweeps themselves stay with
-scipy.sparse, whose single matrix-vector products are as fast. numba is a dependency of the package; where it
-cannot be imported (a Python newer than its wheels), ``AVAILABLE`` is False and callers
-use their numpy code, which gives the same results to float32 rounding.
+scipy.sparse, whose single matrix-vector products are as fast. numba is a dependency of the
+package; where it cannot be imported (a Python newer than its wheels), ``AVAILABLE`` is
+False and callers use their numpy code, which gives the same results to float32 rounding.
 
 The kernels are private: they take plain arrays (CSR ``indptr``/``indices``, float32
 values) and write into preallocated outputs or return new arrays.
@@ -29,8 +29,8 @@ try:  # pragma: no cover - exercised by whichever branch the install has
         # refused with a warning on stderr at the first parallel loop
         numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
     # OpenMP's threads sleep between compiled loops instead of spinning, which took a core
-    # from the KD-tree searches and sparse products in between (bunny at n = 20000: 2.64 s
-    # against 2.87 s, means of twelve runs); read when OpenMP starts, unless already set
+    # from the KD-tree searches and sparse products in between; read when OpenMP starts,
+    # unless already set
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 except ImportError:
     numba = None
@@ -400,8 +400,8 @@ def pair_dot(indptr, indices, samples, quads, *, difference: bool) -> np.ndarray
 def bend_series(cosine: np.ndarray) -> np.ndarray:
     """The series of :data:`BEND_SERIES` at u = (1 - cosine) / 2 of each float32 cosine, in one pass.
 
-    Good where the cosine is at least 1/2; an arcsine in the loop, even in a branch not
-    taken, made the whole loop 25 times slower (2M pairs: 15 ms against 0.6 ms).
+    Good where the cosine is at least 1/2; a series rather than an arcsine, which even in a
+    branch not taken makes the whole loop many times slower.
     """
     out = np.empty(len(cosine), dtype=np.float32)
     with _threads_for(len(cosine)):
@@ -547,7 +547,7 @@ def lattice_pieces(corners: np.ndarray, faces: np.ndarray, divisions: np.ndarray
 
 
 # The table of all cells of a grid is used to number the occupied ones while it has at most
-# this many cells per point (the bunny's quadrature at n = 20000: 6.5); beyond, a sort.
+# this many cells per point; beyond, a sort.
 _DENSE_CELLS_PER_POINT = 8
 
 
@@ -579,7 +579,7 @@ def grid_clusters(local: np.ndarray, normals: np.ndarray, areas: np.ndarray, cel
 
 def empty_radii(planar: np.ndarray, half_square: np.ndarray, directions: np.ndarray) -> np.ndarray:
     """min over k of half_square[b, k] / (planar[b, k] . directions[a]), over the positive
-    dot products (inf where none), (b, A) float64: :func:`surfwbn.pointset._empty_radii`
+    dot products (inf where none), (b, A) float64: :func:`surfwbn.pointcloud.areas._empty_radii`
     without its (b, A, k) temporaries.
     """
     out = np.empty((planar.shape[0], directions.shape[0]))

@@ -6,14 +6,16 @@ import dataclasses
 import os
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 from .classes import ClassSpec, PointMeasures, class_spec
-from .density import DensityLike
-from .io import load_surface
-from .pointset import PointSurface
+from .density import DensityLike, darkness_density
+from .io import load_surface, read_image
+from .pointcloud import PointSurface
 from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
 from .surface import Surface
 
-__all__ = ["sample"]
+__all__ = ["sample", "image_density"]
 
 
 def sample(
@@ -36,7 +38,7 @@ def sample(
     ----------
     surface : Surface, PointSurface, str or path-like
         A surface (a mesh, or a point cloud from
-        :func:`~surfwbn.pointset.make_point_surface`), or the path of a mesh file (OBJ, PLY,
+        :func:`~surfwbn.pointcloud.make_point_surface`), or the path of a mesh file (OBJ, PLY,
         STL, OFF, GLB) or a point cloud file (PLY or OBJ without faces, PCD, XYZ).
     n : int, sequence of int or ClassSpec
         Number of samples, or samples per class: each class and the union of the
@@ -55,7 +57,7 @@ def sample(
     density : callable, (n_v,) array, or a list of one per class, optional
         Target density: ``density(points)`` of (m, 3) positions, or one value per mesh
         vertex; a combined class follows the mean of its members' densities. Uniform
-        when omitted. :func:`surfwbn.density.image_density` makes one from an image.
+        when omitted. :func:`surfwbn.image_density` makes one from an image.
     targets : PointMeasures, optional
         Discrete class measures on given points instead of densities, e.g. each class's
         own scatter (:func:`surfwbn.classes.point_measures`): the samples of class c are
@@ -100,3 +102,27 @@ def sample(
     return sample_surface(
         surface, spec, config, density=density, targets=targets, seed=seed, callback=callback
     )
+
+
+def image_density(path: str | os.PathLike) -> Callable[[np.ndarray], np.ndarray]:
+    """A density on the unit square from an image file: dark pixels are dense.
+
+    :func:`surfwbn.io.read_image` then :func:`surfwbn.density.darkness_density`: the image
+    covers [0, 1]^2 with its top row at y = 1, density = 1 - luminance in [0, 1].
+
+    Parameters
+    ----------
+    path : str or path-like
+        Any image matplotlib can read (PNG; JPEG with Pillow).
+
+    Returns
+    -------
+    callable
+        ``density(points)`` for (m, 3) points of the square.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        A missing or unreadable image.
+    """
+    return darkness_density(read_image(path, what="density image"))

@@ -2,10 +2,10 @@
 
 The entropic kernel exp(-C / eps) of a squared distance C decays like a Gaussian, so pairs
 farther apart than ``radius = cutoff * sqrt(eps)`` carry a kernel value below
-exp(-cutoff**2) of the kernel's peak (1.2e-4 at the default cutoff 3) and are dropped.
-Every other pair is kept, row by row in compressed sparse row (CSR) order, so memory grows
-with the number of pairs within the radius (about 10 per quadrature point at the
-defaults), never with n * m.
+exp(-cutoff**2) of the kernel's peak (1.9e-3 at the sampler's default cutoff 2.5) and are
+dropped. Every other pair is kept, row by row in compressed sparse row (CSR) order, so
+memory grows with the number of pairs within the radius (about 10 per quadrature point at
+the defaults), never with n * m.
 
 Samples move little between iterations, so the neighbours are searched with a slightly
 larger radius and reused: while no sample has moved by more than the slack since the
@@ -220,9 +220,9 @@ def _pairs_within(
     return _in_rows(sample, row, samples, quad_points, tree)
 
 
-# Below this many movers a search is by ball queries around each: 600 movers in the
-# bunny's table at n = 20000 in 6 ms against 12-22 ms, equal at about 2000; for all 512
-# samples of a class the dual-tree search is faster (three classes 5 % slower by balls).
+# Below this many movers a search is by ball queries around each, faster than the
+# dual-tree search for a few movers among many samples (not so for all the samples of a
+# small class).
 _FEW_MOVERS = 1000
 
 
@@ -301,8 +301,7 @@ def _row_pointer(counts: np.ndarray) -> np.ndarray:
 
 # A table is searched again in full when more than this share of its samples has moved
 # beyond the slack; fewer are searched again on their own, in a table of at least
-# _PARTIAL_MIN_PAIRS pairs: in smaller ones the merge costs what a full search does (a
-# tenth slower for classes of 512; 3 % faster at n = 5000, 4e5 pairs).
+# _PARTIAL_MIN_PAIRS pairs: in smaller ones the merge costs what a full search does.
 _PARTIAL_SHARE = 0.1
 _PARTIAL_MIN_PAIRS = 300_000
 
@@ -319,8 +318,7 @@ def refreshed_table(
     """A neighbour table that is complete for ``samples``, reusing ``table`` where it can.
 
     While every sample is within the slack of its anchor the table is returned as it is.
-    When a few samples have moved farther (at most a tenth of them: after the first
-    iterations, 0.1-3 % of the samples trigger each search) in a table of at least
+    When a few samples have moved farther (at most a tenth of them) in a table of at least
     300,000 pairs, only their pairs are searched again, at their new positions, which
     become their anchors, and merged row by row into the others; a row left with no pair
     gets its nearest sample. Otherwise, or without a table, everything is searched

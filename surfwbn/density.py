@@ -1,24 +1,23 @@
 """Target densities: where a class should be denser (the paper's adaptive sampling, Fig. 10).
 
 A density is given as a callable of positions, as one value per mesh vertex (interpolated
-linearly over the faces), or, for the unit square, as a grayscale image (dark is dense, as
-in stippling). It is evaluated at the quadrature points and multiplies their area masses.
+linearly over the faces), or, for the unit square, as an image array (dark is dense, as in
+stippling). It is evaluated at the quadrature points and multiplies their area masses.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
 from ._threads import query_workers
-from .pointset import PointSurface
+from .pointcloud import PointSurface
 from .projection import MLSProjector, SurfaceProjector, barycentric, project
 from .quadrature import Quadrature
 from .surface import Surface
 
-__all__ = ["DensityLike", "density_masses", "image_density", "raster_density", "read_image"]
+__all__ = ["DensityLike", "density_masses", "darkness_density", "raster_density"]
 
 DensityLike = Callable[[np.ndarray], np.ndarray] | np.ndarray | None
 
@@ -104,47 +103,6 @@ def density_masses(
     return masses / total
 
 
-def read_image(path: str | Path, *, what: str = "image") -> np.ndarray:
-    """An image as RGB values in [0, 1], top row first.
-
-    Parameters
-    ----------
-    path : str or path-like
-        Any image matplotlib can read (PNG; JPEG with Pillow). Grayscale is repeated over
-        the three channels; an alpha channel is composited onto white.
-    what : str
-        How errors name the file.
-
-    Returns
-    -------
-    (rows, cols, 3) float array
-
-    Raises
-    ------
-    FileNotFoundError, ValueError
-        A missing or unreadable image.
-    """
-    import matplotlib.image
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{what} not found: {path}")
-    try:
-        pixels = np.asarray(matplotlib.image.imread(path), dtype=np.float64)
-    except Exception as error:  # matplotlib and Pillow raise many types
-        raise ValueError(f"{path}: could not read an image ({type(error).__name__})") from None
-    if pixels.ndim not in (2, 3) or min(pixels.shape[:2]) < 1:
-        raise ValueError(f"{path}: not a 2D image (shape {pixels.shape})")
-    if pixels.max() > 1:
-        pixels = pixels / 255.0
-    if pixels.ndim == 2:
-        pixels = np.repeat(pixels[..., None], 3, axis=2)
-    if pixels.shape[2] == 4:
-        alpha = pixels[..., 3:]
-        pixels = pixels[..., :3] * alpha + (1 - alpha)
-    return np.clip(pixels[..., :3], 0.0, 1.0)
-
-
 def raster_density(
     values: np.ndarray, width: float = 1.0, height: float = 1.0
 ) -> Callable[[np.ndarray], np.ndarray]:
@@ -189,26 +147,28 @@ def raster_density(
     return density
 
 
-def image_density(path: str | Path) -> Callable[[np.ndarray], np.ndarray]:
-    """A density on the unit square from a grayscale image: dark pixels are dense.
+def darkness_density(rgb: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """A density on the unit square from an image: dark pixels are dense.
 
-    The image covers [0, 1]^2 with its top row at y = 1; density = 1 - luminance in [0, 1],
-    bilinearly interpolated.
+    The image covers [0, 1]^2 with its top row at y = 1; density = 1 - luminance in [0, 1]
+    (Rec. 601 weights), bilinearly interpolated. :func:`surfwbn.image_density` reads the
+    image from a file.
 
     Parameters
     ----------
-    path : str or path-like
-        Any image matplotlib can read (PNG; JPEG with Pillow).
+    rgb : (rows, cols, 3) float array
+        Colours in [0, 1], row 0 at the top (:func:`surfwbn.io.read_image`).
 
     Returns
     -------
     callable
         ``density(points)`` for (m, 3) points of the square.
 
-    Raises
-    ------
-    FileNotFoundError, ValueError
-        A missing or unreadable image.
+    Examples
+    --------
+    >>> half = np.ones((1, 2, 3)); half[0, 0] = 0.0  # black on the left, white on the right
+    >>> darkness_density(half)(np.array([[0.25, 0.5, 0.0], [0.75, 0.5, 0.0]])).round(12)
+    array([1., 0.])
     """
-    luminance = read_image(path, what="density image") @ np.array([0.299, 0.587, 0.114])
+    luminance = np.asarray(rgb, dtype=np.float64) @ np.array([0.299, 0.587, 0.114])
     return raster_density(1.0 - luminance)

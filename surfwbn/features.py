@@ -1,27 +1,23 @@
 """Sharp feature lines of a mesh, and samples held on them.
 
-Along a sharp crease (a CAD model's edges: fandisk has some 560 sample spacings of them at
-5000 samples), samples that keep off the crease meet their neighbours across it through
-space: two rows at h either side of a right-angled crease are h sqrt(2) apart, not 2 h,
-and a fifth of fandisk's samples then had a nearest neighbour at 0.76 of the hexagonal
-spacing instead of 0.88. A row of samples on the crease itself has neighbours at the full
+Along a sharp crease (a CAD model's edges), samples that keep off the crease meet their
+neighbours across it through space: two rows at h either side of a right-angled crease are
+h sqrt(2) apart, not 2 h. A row of samples on the crease itself has neighbours at the full
 spacing along it and on both faces, which is also what a reconstruction of the crease
 needs.
 
 The lines are the mesh edges whose faces' normals differ by more than a threshold. Where
 lines meet, end or turn sharply they have corners; the chains of edges between corners
 are branches, and only branches of at least six spacings are kept (short ones are mostly
-the facets of a coarse curved part: the cow has 218 branches, one of them longer than six
-spacings; fandisk 24, 536 spacings long together). Each corner holds one sample, which
-stays there; each branch holds round(L / spacing) - 1 samples of its own, which move
-along it.
+the facets of a coarse curved part). Each corner holds one sample, which stays there;
+each branch holds round(L / spacing) - 1 samples of its own, which move along it.
 
 A sample on a line takes the transport update like the others and is then moved to the
 closest point of its branch instead of the closest point of the surface: for squared
 distances, the closest point of a line to the barycentre of a sample's plan minimises its
 transport cost along the line, so this is the barycentric step constrained to the line.
-The stretch of line within 0.8 spacings of a corner is left to the corner's sample; with
-half a spacing a line sample could still come within 0.41 spacings of a corner sample.
+The stretch of line within 0.8 spacings of a corner is left to the corner's sample, so
+that no line sample comes close to it.
 """
 
 from __future__ import annotations
@@ -43,8 +39,7 @@ _CANDIDATES = 8
 _TURN = 30.0
 # in sample spacings: the shortest branch kept, the closest two corners (of closer ones
 # only the first holds a sample), the stretch of line around a corner that its sample
-# holds (fandisk, seeds 0-3: delta_min 0.53-0.65 with 0.8, 0.36-0.62 with 1.0, 0.42-0.43
-# with 0.5), the longest piece
+# holds, the longest piece
 _MIN_BRANCH = 6.0
 # the sides of a feature: within this many spacings of an edge, every face is within
 # _SIDE_ANGLE degrees of one of the edge's two faces, along at least _FLAT_SHARE of a

@@ -30,9 +30,7 @@ The table (:func:`geodesic_table`). Bounded Dijkstra searches
 local sub-graphs block by block, give the graph distance D(a, j) to every quadrature point
 j within reach; the pairs with D(a, j) > kappa |y_a - y_j| (kappa = 1.05, above the
 metrication of the graph) are stored, with the first step of their path. Memory grows with
-those pairs, never with n * m. potpourri3d's heat method is the alternative for these
-searches; it solves on the whole mesh per source and measured far slower for the m sources
-needed (``benchmarks/bench_geodesic.py``).
+those pairs, never with n * m.
 
 The cost (:func:`geodesic_cost`). Samples move every iteration; each joins the graph
 through its anchors, its nearest quadrature points facing the same way (normals within

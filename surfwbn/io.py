@@ -1,4 +1,4 @@
-"""Reading surfaces and writing samples: the only module that knows file formats.
+"""Reading surfaces and images, writing samples: the only module that knows file formats.
 
 Meshes are read through trimesh (OBJ, PLY, STL, OFF, GLB). Point clouds are read from a
 PLY or mesh file without faces (trimesh; PLY normals ``nx ny nz`` are kept), from PCD
@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ._atomic import atomic_write
-from .pointset import PointSurface, make_point_surface
+from .pointcloud import PointSurface, make_point_surface
 from .surface import Surface, make_surface
 
 __all__ = [
@@ -43,6 +43,7 @@ __all__ = [
     "check_output_path",
     "bundled_mesh_path",
     "load_vertex_attribute",
+    "read_image",
     "save_arrays",
     "load_scatter_csv",
     "save_scatter_csv",
@@ -102,7 +103,7 @@ def _read_points(path: Path, suffix: str) -> tuple[np.ndarray, np.ndarray | None
 
 
 def load_point_surface(path: str | os.PathLike) -> PointSurface:
-    """Read a point cloud (or a mesh's vertices) into a :class:`~surfwbn.pointset.PointSurface`.
+    """Read a point cloud (or a mesh's vertices) into a :class:`~surfwbn.pointcloud.PointSurface`.
 
     Parameters
     ----------
@@ -275,6 +276,47 @@ class SampleSet:
     face_index: np.ndarray | None
     classes: np.ndarray | None
     settings: dict
+
+
+def read_image(path: str | os.PathLike, *, what: str = "image") -> np.ndarray:
+    """An image as RGB values in [0, 1], top row first.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Any image matplotlib can read (PNG; JPEG with Pillow). Grayscale is repeated over
+        the three channels; an alpha channel is composited onto white.
+    what : str
+        How errors name the file.
+
+    Returns
+    -------
+    (rows, cols, 3) float array
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        A missing or unreadable image.
+    """
+    import matplotlib.image
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} not found: {path}")
+    try:
+        pixels = np.asarray(matplotlib.image.imread(path), dtype=np.float64)
+    except Exception as error:  # matplotlib and Pillow raise many types
+        raise ValueError(f"{path}: could not read an image ({type(error).__name__})") from None
+    if pixels.ndim not in (2, 3) or min(pixels.shape[:2]) < 1:
+        raise ValueError(f"{path}: not a 2D image (shape {pixels.shape})")
+    if pixels.max() > 1:
+        pixels = pixels / 255.0
+    if pixels.ndim == 2:
+        pixels = np.repeat(pixels[..., None], 3, axis=2)
+    if pixels.shape[2] == 4:
+        alpha = pixels[..., 3:]
+        pixels = pixels[..., :3] * alpha + (1 - alpha)
+    return np.clip(pixels[..., :3], 0.0, 1.0)
 
 
 def _check_writable(path: Path) -> Path:

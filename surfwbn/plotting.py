@@ -343,7 +343,7 @@ def render_analysis_png(
     ----------
     path : str or path-like
         Target ``.png`` file.
-    panels : sequence of (str, surfwbn.report.SetAnalysis)
+    panels : sequence of (str, surfwbn.analysis.SetAnalysis)
         A title and the analysis of each set.
 
     Returns

@@ -5,7 +5,7 @@ a curved surface; each sample is then moved back onto the surface. On a mesh tha
 closest point: the candidate faces of a point are the faces under its nearest pieces of a
 fine refinement (a KD-tree over the pieces' centroids, built once). On a point cloud, and
 on a mesh when asked, it is the MLS projection onto the algebraic point set surface
-(:func:`surfwbn.pointset.mls_project`); on a mesh the points of that surface are the
+(:func:`surfwbn.pointcloud.mls_project`); on a mesh the points of that surface are the
 refinement's pieces with their faces' normals.
 """
 
@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 
 from . import _kernels
 from ._threads import query_workers
-from .pointset import PointSurface, mls_project
+from .pointcloud import PointSurface, mls_project
 from .surface import RefinedSurface, Surface
 
 __all__ = [

@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 from . import _kernels
 from ._threads import query_workers
 from ._validate import positive_int
-from .pointset import PointSurface, mls_project, voronoi_pieces
+from .pointcloud import PointSurface, mls_project, voronoi_pieces
 from .surface import RefinedSurface, Surface, principal_frame, refine
 
 __all__ = [
@@ -198,9 +198,8 @@ def voronoi_centroids(points: np.ndarray, quad_points: np.ndarray, quad_masses: 
     return _cell_centroids(points, owner, quad_points, quad_masses)
 
 
-# Neighbours a point's own cluster (or cell) is compared with in a Lloyd step: the bunny's
-# pieces at n = 20000 left 0.8 % to a tree search with 7 (5: 7 %; 11: 0.03 %, but a longer
-# query).
+# Neighbours a point's own cluster (or cell) is compared with in a Lloyd step before the
+# few pieces they cannot decide go to a tree search.
 _LISTED_CLUSTERS = 7
 
 
@@ -290,7 +289,7 @@ def _merge(
 
 
 # Of the grid cells a surface crosses, the share that holds a piece's centroid (the surface
-# clips the corners of the others): 0.87-0.89 on five meshes at two sizes, PIECE_EDGE 0.85.
+# clips the corners of the others), at PIECE_EDGE 0.85.
 _CELLS_HIT = 0.88
 
 
@@ -419,11 +418,11 @@ def point_quadrature(surface: PointSurface, m: int, *, lloyd_steps: int = 1) -> 
 
     A raw scan is a random point set, dense in places and sparse in others; used as it is,
     the samples would fit its clumps. Each point's tangent-plane Voronoi cell is cut into
-    pieces of about a fifth of a quadrature cell (:func:`~surfwbn.pointset.voronoi_pieces`;
+    pieces of about a fifth of a quadrature cell (:func:`~surfwbn.pointcloud.voronoi_pieces`;
     the cells tile the surface, so the pieces carry the true area whatever the density);
     the pieces are grouped by a regular grid and Lloyd steps exactly as a mesh's
     refinement is (:func:`surface_quadrature`), and each group's area centroid is moved
-    onto the MLS surface (:func:`~surfwbn.pointset.mls_project`), whose normal it takes.
+    onto the MLS surface (:func:`~surfwbn.pointcloud.mls_project`), whose normal it takes.
 
     Parameters
     ----------
@@ -439,7 +438,7 @@ def point_quadrature(surface: PointSurface, m: int, *, lloyd_steps: int = 1) -> 
 
     Examples
     --------
-    >>> from surfwbn.pointset import make_point_surface
+    >>> from surfwbn.pointcloud import make_point_surface
     >>> rng = np.random.default_rng(0)
     >>> p = rng.normal(size=(4000, 3)); p /= np.linalg.norm(p, axis=1, keepdims=True)
     >>> q = point_quadrature(make_point_surface(p, p), 2000)

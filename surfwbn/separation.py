@@ -5,9 +5,7 @@ surface is thinner than the sample spacing (the cow's tail, spot's horns) or fol
 a spacing, samples on the two sides, or two samples in a pocket smaller than the kernel,
 can end closer than the rest. A short separation after each of the sampler's last
 iterations pushes every pair closer than a bound apart along the surface, moving only those
-points: on the bunny and spot at 5000 samples 2-14 samples move and the closest pair goes
-from 0.59-0.62 to 0.70 of the hexagonal spacing (Open3D's Poisson-disk sampler: 0.69),
-every other statistic unchanged.
+few points, so that the closest pair reaches the bound and the other statistics stay.
 Object placement uses the same pushes to keep objects from overlapping.
 """
 

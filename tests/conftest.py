@@ -7,15 +7,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-SHARED_MESHES = Path(__file__).resolve().parents[2] / "shared" / "data" / "meshes"
+from data_gen.shared import shared_meshes_dir
+
+# the shared test meshes' folder, None where the checkout has no shared data beside it
+SHARED_MESHES = shared_meshes_dir()
 
 
 def shared_mesh(name: str) -> Path:
     """Path of a mesh in the shared data folder; skips the test when it is not there."""
-    path = SHARED_MESHES / name
-    if not path.is_file():
+    if SHARED_MESHES is None or not (SHARED_MESHES / name).is_file():
         pytest.skip(f"shared mesh {name} not available")
-    return path
+    return SHARED_MESHES / name
 
 
 @pytest.fixture(scope="session")

@@ -3,7 +3,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from data_gen.scatter import CLASS_NAMES, three_class_scatter
-from surfwbn.abstract import abstract_scatter, point_effective_area, representative_counts
+from surfwbn.apps.abstract import abstract_scatter, point_effective_area, representative_counts
 from surfwbn.classes import point_measures
 from surfwbn.cli import main
 

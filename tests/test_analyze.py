@@ -7,10 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from surfwbn.analysis import hex_spacing
+from surfwbn.analysis import dart_throwing, hex_spacing, random_on_surface
 from surfwbn.cli import main
 from surfwbn.io import save_samples
-from surfwbn.pointsets import dart_throwing, random_on_surface
 
 
 def _flat(points_2d):

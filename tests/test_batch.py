@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import io
 import json
@@ -23,6 +24,7 @@ pytest.importorskip("distributed")
 
 from surfwbn.analysis import spacing_stats  # noqa: E402
 from surfwbn.batch import (  # noqa: E402
+    BATCH_CONFIG,
     BatchSettings,
     check_settings,
     find_shapes,
@@ -65,7 +67,7 @@ def _write_meshes(folder: Path, shared: tuple[str, ...] = ("suzanne.obj",)) -> d
         mesh.export(path)
         paths[name] = path
     for name in shared:
-        if (SHARED_MESHES / name).is_file():
+        if SHARED_MESHES is not None and (SHARED_MESHES / name).is_file():
             paths[f"shared/{name}"] = folder / "shared" / name
             paths[f"shared/{name}"].parent.mkdir(exist_ok=True)
             shutil.copy(SHARED_MESHES / name, paths[f"shared/{name}"])
@@ -539,7 +541,8 @@ def test_unit_sphere_normalization_is_exact_and_reversible(tmp_path):
     assert np.allclose(center, [10.0, -5.0, 3.0]) and scale == pytest.approx(1 / np.sqrt(1 + 4 + 9))
     assert np.linalg.norm(moved.vertices, axis=1).max() == pytest.approx(1.0)
     assert moved.area == pytest.approx(surface.area * scale**2) and moved.area == pytest.approx(88 / 14)
-    unit = sample_shape(path, BatchSettings(n=64, max_iter=10, normalize="unit-sphere"))
+    config = dataclasses.replace(BATCH_CONFIG, max_iter=10)
+    unit = sample_shape(path, BatchSettings(n=64, normalize="unit-sphere", config=config))
     assert unit.points.shape == (64, 3) and np.linalg.norm(unit.points, axis=1).max() <= 1 + 1e-12
     assert distance_to_mesh(moved, unit.points).max() < 1e-12
     # the recorded centre and scale take the samples back onto the input mesh

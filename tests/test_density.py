@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 import surfwbn
+from surfwbn.api import image_density
 from surfwbn.cli import main
-from surfwbn.density import density_masses, image_density
+from surfwbn.density import density_masses
 from surfwbn.projection import build_projector
 from surfwbn.quadrature import surface_quadrature
 from surfwbn.surface import refine
@@ -126,7 +127,7 @@ def test_density_from_a_ply_vertex_property(tmp_path, capsys):
 def test_per_point_density_of_a_cloud_follows_the_input_order_through_duplicates():
     # a sphere cloud whose first points are repeated: the density, given per input point,
     # is 1 on the upper half and 0 below; dropping the copies must not shift it
-    from surfwbn.pointset import make_point_surface
+    from surfwbn.pointcloud import make_point_surface
 
     rng = np.random.default_rng(0)
     points = rng.normal(size=(6000, 3))

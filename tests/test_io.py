@@ -147,7 +147,7 @@ def test_point_clouds_load_in_every_format(tmp_path):
     import open3d as o3d
 
     from surfwbn.io import save_samples
-    from surfwbn.pointset import PointSurface
+    from surfwbn.pointcloud import PointSurface
 
     points = _sphere(800)
     ply = save_samples(tmp_path / "cloud.ply", points, points)  # a PLY with normals, no faces

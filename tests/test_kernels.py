@@ -168,11 +168,11 @@ def test_refinement_matches_the_numpy_code(spot, numpy_only):
 
 
 def test_cell_extents_match_the_numpy_code(numpy_only, monkeypatch):
-    from surfwbn import pointset
-    from surfwbn.pointset import _directions, _empty_radii
+    from surfwbn.pointcloud import areas
+    from surfwbn.pointcloud.areas import _directions, _empty_radii
 
     # the numpy code in blocks of 10 points
-    monkeypatch.setattr(pointset, "_CHUNK", 10 * 64 * 24)
+    monkeypatch.setattr(areas, "_CHUNK", 10 * 64 * 24)
 
     rng = np.random.default_rng(3)
     planar = rng.normal(size=(500, 24, 2))

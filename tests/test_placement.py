@@ -3,32 +3,32 @@ import pytest
 import trimesh
 from scipy.spatial import cKDTree
 
-from surfwbn.cli import main
-from surfwbn.io import bundled_mesh_path, load_surface
-from surfwbn.placement import (
+from surfwbn.apps.placement import (
     PAPER_RELATIVE_RADIUS,
     instance_geometry,
     overlap_ratios,
     place_objects,
+    random_tangent_frames,
     separate_objects,
-    tangent_frames,
 )
+from surfwbn.cli import main
+from surfwbn.io import bundled_mesh_path, load_surface
 from surfwbn.surface import unit_square
 from tests.conftest import distance_to_mesh
 
 
-def test_tangent_frames_are_orthonormal_and_right_handed():
+def test_random_tangent_frames_are_orthonormal_and_right_handed():
     rng = np.random.default_rng(0)
     normals = rng.normal(size=(500, 3))
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     normals[:3] = np.eye(3)  # axis-aligned normals too
-    tangents, bitangents = tangent_frames(normals, seed=1)
+    tangents, bitangents = random_tangent_frames(normals, seed=1)
     frames = np.stack([tangents, bitangents, normals], axis=1)
     np.testing.assert_allclose(
         frames @ frames.transpose(0, 2, 1), np.tile(np.eye(3), (500, 1, 1)), atol=1e-12
     )
     np.testing.assert_allclose(np.linalg.det(frames), 1.0)
-    again, _ = tangent_frames(normals, seed=1)
+    again, _ = random_tangent_frames(normals, seed=1)
     np.testing.assert_array_equal(tangents, again)
 
 

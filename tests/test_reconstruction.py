@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
+from surfwbn.apps.reconstruction import poisson_reconstruct
 from surfwbn.cli import main
-from surfwbn.reconstruction import poisson_reconstruct
 
 from .conftest import distance_to_mesh
 

@@ -122,7 +122,7 @@ def test_bunny_quality_and_samples_on_the_surface(bunny):
 _COARSE_TIPS = pytest.mark.xfail(
     reason="the cow's coarse facets (edges sharper than 30 degrees along 1600 spacings) and its "
     "parts thinner than the spacing hold delta_avg at 0.86 against the bar's 0.87; its capacity "
-    "cv meets its bar (README, Limits)",
+    "cv meets its bar (docs/design.md, Limits)",
     strict=False,
 )
 
@@ -230,18 +230,19 @@ def test_unknown_setting_is_rejected():
 
 def test_a_request_beyond_the_memory_available_is_refused_up_front(monkeypatch):
     from surfwbn import sampler
+    from surfwbn.sampler import memory, preparation
 
     need = sampler.memory_estimate(unit_square(), 2_000_000, SamplerConfig())
     # the estimate grows linearly with n (nothing of size n * m)
     ratio = need / sampler.memory_estimate(unit_square(), 200_000, SamplerConfig())
     assert 8 < ratio < 10.5
-    monkeypatch.setattr(sampler, "_available_memory", lambda: need // 2)
+    monkeypatch.setattr(memory, "_available_memory", lambda: need // 2)
     with monkeypatch.context() as patch:
         # refused before any quadrature is built
-        patch.setattr(sampler, "surface_quadrature", lambda *args, **kwargs: pytest.fail("built"))
+        patch.setattr(preparation, "surface_quadrature", lambda *args, **kwargs: pytest.fail("built"))
         with pytest.raises(ValueError, match=r"n = 2000000 .* needs about [0-9.]+ GiB, more than the"):
             sampler.prepare(unit_square(), 2_000_000)
-    monkeypatch.setattr(sampler, "_available_memory", lambda: need * 2)
+    monkeypatch.setattr(memory, "_available_memory", lambda: need * 2)
     assert sampler.prepare(unit_square(), 1000).n == 1000
 
 

@@ -26,27 +26,30 @@ from scipy.special import j0
 
 import surfwbn
 from surfwbn.analysis import (
-    coverage_radius,
-    hex_spacing,
-    orientational_order,
-    relative_radius,
-    spacing_stats,
-)
-from surfwbn.pointsets import dart_throwing, hex_lattice, jittered_grid, random_on_surface, random_square
-from surfwbn.report import boundary_distance, make_domain
-from surfwbn.spectrum import (
     RadialPower,
-    _psa_window_radius,
     blackman,
+    boundary_distance,
+    coverage_radius,
+    dart_throwing,
     differential_spectrum,
     effective_nyquist,
+    hex_lattice,
+    hex_spacing,
+    jittered_grid,
+    make_domain,
+    orientational_order,
     oscillation,
     periodogram,
     plane_spectrum,
     radial_distribution_torus,
     radial_power,
+    random_on_surface,
+    random_square,
+    relative_radius,
     ring_statistics,
+    spacing_stats,
 )
+from surfwbn.analysis.plane_spectrum import _psa_window_radius
 from surfwbn.surface import make_surface, unit_square
 
 
@@ -238,7 +241,7 @@ def _rotation(seed):
 
 
 def test_surface_statistics_invariant_under_rotation_and_scale(sphere):
-    from surfwbn.report import analyze_points
+    from surfwbn.analysis import analyze_points
 
     n = 400
     points, _ = random_on_surface(sphere, n, seed=4)
@@ -298,7 +301,7 @@ def test_hex_lattice_on_tangent_patches_has_order_one(lattice):
 
 @pytest.mark.slow
 def test_dda_on_the_bunny_hole_and_ring_for_blue_noise_flat_for_random(bunny):
-    from surfwbn.report import analyze_points
+    from surfwbn.analysis import analyze_points
 
     n = 3000
     domain = make_domain(bunny, n)

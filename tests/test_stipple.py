@@ -4,9 +4,9 @@ from scipy.ndimage import gaussian_filter
 from scipy.spatial import cKDTree
 
 from data_gen.images import PATCH_COLOURS, gradient_patch_image
+from surfwbn.apps.stipple import decompose, ink_counts, stipple_image
 from surfwbn.cli import main
 from surfwbn.sampler import SamplerConfig
-from surfwbn.stipple import decompose, ink_counts, stipple_image
 
 ROWS, COLS = 80, 120
 

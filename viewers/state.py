@@ -65,8 +65,7 @@ __all__ = [
 ]
 
 #: Refinement of the capacity reference: pieces of edge sqrt(area / (CAPACITY_PIECES * n)),
-#: about 150 pieces per sample (the captured-area CV of 5,000 samples on the bunny is then
-#: within 0.003 of a five times finer reference).
+#: about 150 pieces per sample, fine enough that the captured areas no longer depend on it.
 CAPACITY_PIECES = 30
 
 

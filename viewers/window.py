@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from surfwbn._atomic import atomic_write
+from surfwbn._geometry import hex_spacing
 
 from . import state as controls
 from .state import ViewerState
@@ -134,7 +135,7 @@ _SPHERE: list[np.ndarray] = []
 
 
 def _spheres(points: np.ndarray, radii: np.ndarray, arrays: Mapping[str, np.ndarray]):
-    """One mesh of a sphere per point (numpy-built: a glyph filter is ten times slower)."""
+    """One mesh of a sphere per point, built with numpy (a glyph filter is much slower)."""
     pyvista = _pyvista()
     template, faces = _unit_sphere()
     points = np.asarray(points, dtype=np.float64)
@@ -149,10 +150,6 @@ def _spheres(points: np.ndarray, radii: np.ndarray, arrays: Mapping[str, np.ndar
     return mesh
 
 
-def _half_spacing(area: float, n: np.ndarray | int) -> np.ndarray:
-    return 0.5 * np.sqrt(2.0 * area / (np.sqrt(3.0) * np.asarray(n, dtype=np.float64)))
-
-
 def sphere_radii(state: ViewerState) -> np.ndarray:
     """Radius of each sample's sphere, shape (N,), in length units.
 
@@ -160,8 +157,8 @@ def sphere_radii(state: ViewerState) -> np.ndarray:
     that the class with the most samples gets ``SPHERE_SCALE`` times the half spacing of
     all samples together: equal classes get equal spheres that stay apart.
     """
-    class_radii = _half_spacing(state.surface.area, state.problem.spec.counts)
-    union = _half_spacing(state.surface.area, state.n)
+    class_radii = 0.5 * hex_spacing(state.surface.area, state.problem.spec.counts)
+    union = 0.5 * hex_spacing(state.surface.area, state.n)
     return (SPHERE_SCALE * union * class_radii / class_radii.min())[state.problem.classes]
 
 
@@ -277,7 +274,7 @@ def draw(plotter, state: ViewerState, *, reset_camera: bool = False, caption: st
             reset_camera=False,
         )
         peer_radii = np.full(
-            len(state.peer), SPHERE_SCALE * _half_spacing(state.surface.area, len(state.peer))
+            len(state.peer), SPHERE_SCALE * (0.5 * hex_spacing(state.surface.area, len(state.peer)))
         )
         peer_capacity = controls.peer_capacity(state)
         if display.capacity:

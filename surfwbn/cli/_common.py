@@ -66,18 +66,42 @@ class Progress:
             self.bar.close()
 
 
+#: The seed of every sampling command unless ``--seed`` is given.
+DEFAULT_SEED = 0
+
+
 def add_sampler_options(
-    parser: argparse.ArgumentParser, *, default_eps: str = "0.22 on a surface, 0.25 on the plane"
+    parser: argparse.ArgumentParser,
+    *,
+    base=None,
+    quiet_help: str = "no progress bar and no summary",
 ) -> None:
-    """The sampler settings every application command takes."""
+    """The sampler settings every sampling command takes: ``--eps``, ``--seed``, ``--max-iter``, ``-q``.
+
+    The help texts give the defaults of ``base`` (a SamplerConfig, ``SamplerConfig()`` when
+    None): the settings :func:`sampler_config` starts from when an option is not given.
+    """
+    from ..sampler import PLANAR_EPS, SURFACE_EPS, SamplerConfig
+
+    base = base or SamplerConfig()
+    if base.eps is not None:
+        eps_default = f"{base.eps:g}"
+    else:
+        eps_default = f"{SURFACE_EPS:g} on a surface, {PLANAR_EPS:g} on the plane"
+    if base.max_iter is not None:
+        iterations_default = f"{base.max_iter}"
+    else:
+        iterations_default = f"{base.iteration_cap(1)}, or {base.iteration_cap(2)} with several classes"
     parser.add_argument(
-        "--eps", type=float, help=f"entropic regularisation relative to area/n (default {default_eps})"
+        "--eps", type=float, help=f"entropic regularisation relative to area/n (default {eps_default})"
     )
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument(
-        "--max-iter", type=int, help="cap on outer iterations (default 80 with several classes)"
+        "--seed", type=int, default=DEFAULT_SEED, help=f"random seed (default {DEFAULT_SEED})"
     )
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
+    parser.add_argument(
+        "--max-iter", type=int, help=f"cap on outer iterations (default {iterations_default})"
+    )
+    parser.add_argument("-q", "--quiet", action="store_true", help=quiet_help)
 
 
 def sampler_config(args: argparse.Namespace, base=None):

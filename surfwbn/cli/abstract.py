@@ -13,6 +13,8 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     """Register ``abstract`` on the subcommand table ``commands``."""
+    from ..apps.abstract import ABSTRACTION_CONFIG
+
     abstract = commands.add_parser(
         "abstract",
         help="reduce a multi-class 2D scatter to blue-noise representatives per class",
@@ -32,14 +34,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     abstract.add_argument("-o", "--output", type=Path, required=True, help="CSV file of representatives")
     abstract.add_argument("--png", type=Path, help="also write a before/after PNG")
-    add_sampler_options(abstract, default_eps="0.2")  # surfwbn.abstract.ABSTRACTION_CONFIG
+    add_sampler_options(abstract, base=ABSTRACTION_CONFIG)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn abstract``; returns the exit status."""
     import numpy as np
 
-    from ..abstract import ABSTRACTION_CONFIG, abstract_scatter, representative_counts
+    from ..apps.abstract import ABSTRACTION_CONFIG, abstract_scatter, representative_counts
     from ..io import check_suffix, load_scatter_csv, save_scatter_csv
     from ..plotting import render_abstraction_png
 

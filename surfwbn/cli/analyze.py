@@ -105,14 +105,14 @@ def _cell(value) -> str:
     return "-" if value is None else f"{value:.3f}"
 
 
-def run(args: argparse.Namespace) -> int:
+# a straight sequence of option checks, each a branch of its own, before one analysis
+def run(args: argparse.Namespace) -> int:  # noqa: C901
     """Run ``surfwbn analyze``; returns the exit status."""
     import numpy as np
 
     from .._atomic import atomic_write
-    from ..analysis import hex_spacing
+    from ..analysis import analyze_points, hex_spacing, local_density, make_domain
     from ..projection import project
-    from ..report import analyze_points, local_density, make_domain
 
     _check_output(args.plot, ".png", "--plot")
     _check_output(args.json, ".json", "--json")

@@ -9,6 +9,8 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
+from ._common import add_sampler_options, sampler_config
+
 __all__ = ["add_parser", "run"]
 
 # failures listed one per line on stderr at the end; the rest are in the manifest
@@ -17,6 +19,8 @@ _FAILURES_SHOWN = 10
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     """Register ``batch`` on the subcommand table ``commands``."""
+    from ..batch import BATCH_CONFIG
+
     batch = commands.add_parser(
         "batch",
         help="sample every mesh matching a pattern, on a Dask cluster, resumably",
@@ -46,13 +50,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         default=10.0,
         help="seconds to wait for the scheduler and a worker (default 10)",
     )
-    batch.add_argument("--seed", type=int, default=0, help="random seed of every mesh (default 0)")
-    batch.add_argument("--eps", type=float, help="entropic regularisation relative to area/n (default 0.22)")
-    batch.add_argument("--max-iter", type=int, help="cap on outer iterations (default 50)")
+    add_sampler_options(batch, base=BATCH_CONFIG)
     batch.add_argument(
         "--retry-failed", action="store_true", help="sample again the meshes that failed before"
     )
-    batch.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
 
 
 @contextmanager
@@ -73,18 +74,20 @@ def _terminate_as_interrupt():
         signal.signal(signal.SIGTERM, previous)
 
 
-def run(args: argparse.Namespace) -> int:
+# a straight sequence of option checks, each a branch of its own, before one batch run
+def run(args: argparse.Namespace) -> int:  # noqa: C901
     """Run ``surfwbn batch``; returns 0, or 1 when some meshes failed."""
     from tqdm import tqdm
 
-    from ..batch import BatchSettings, sample_batch
+    from ..batch import BATCH_CONFIG, BatchSettings, sample_batch
 
     start = time.perf_counter()
-    overrides = {
-        name: value for name, value in (("eps", args.eps), ("max_iter", args.max_iter)) if value is not None
-    }
     settings = BatchSettings(
-        n=args.count, format=args.format, normalize=args.normalize, seed=args.seed, **overrides
+        n=args.count,
+        format=args.format,
+        normalize=args.normalize,
+        seed=args.seed,
+        config=sampler_config(args, base=BATCH_CONFIG),
     )
     if args.scheduler is not None and args.workers is not None:
         raise ValueError("--workers sets up a local cluster; it cannot be combined with --scheduler")

@@ -43,8 +43,8 @@ def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn place``; returns the exit status."""
     import numpy as np
 
+    from ..apps.placement import instance_geometry, place_objects
     from ..io import check_suffix, load_surface, save_arrays, save_mesh
-    from ..placement import instance_geometry, place_objects
 
     output = check_suffix(args.output, (".npz",), "output")
     png = check_png(args.png)

@@ -37,9 +37,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn reconstruct``; returns the exit status."""
 
+    from ..apps.reconstruction import poisson_reconstruct
     from ..io import check_mesh_output_path, check_output_path, load_surface, save_mesh, save_samples
-    from ..pointset import PointSurface, make_point_surface
-    from ..reconstruction import poisson_reconstruct
+    from ..pointcloud import PointSurface, make_point_surface
     from ..sampler import SamplerConfig, sample_surface
 
     def say(text: str) -> None:

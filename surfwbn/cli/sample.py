@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from ._common import Progress, counts, floats, ratio
+from ._common import Progress, add_sampler_options, counts, floats, ratio
 
 __all__ = ["add_parser", "run"]
 
@@ -41,6 +41,11 @@ def _load_vertex_density(text: str, mesh: Path | None, n_classes: int):
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     """Register ``sample`` on the subcommand table ``commands``."""
+    from fractions import Fraction
+
+    from ..sampler import SamplerConfig
+
+    defaults = SamplerConfig()
     sample = commands.add_parser(
         "sample",
         help="put exactly N blue-noise samples on a mesh or a point cloud",
@@ -88,18 +93,15 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     sample.add_argument(
         "-o", "--output", type=Path, required=True, help="output file: .npz, .ply, .xyz or .csv"
     )
+    add_sampler_options(sample)
+    quad_ratio = Fraction(defaults.quad_ratio).limit_denominator()
     sample.add_argument(
-        "--eps",
+        "--quad-ratio", type=ratio, help=f"sampling ratio n/m, e.g. {quad_ratio} (the default)"
+    )
+    sample.add_argument(
+        "--theta",
         type=float,
-        help="entropic regularisation relative to area/n (default 0.22 on a surface, 0.25 on the plane)",
-    )
-    sample.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    sample.add_argument(
-        "--max-iter", type=int, help="cap on outer iterations (default 16, or 80 with several classes)"
-    )
-    sample.add_argument("--quad-ratio", type=ratio, help="sampling ratio n/m, e.g. 1/8 (the default)")
-    sample.add_argument(
-        "--theta", type=float, help="barycentric step in (0, 2); above 1 over-relaxes (default 1.8)"
+        help=f"barycentric step in (0, 2); above 1 over-relaxes (default {defaults.theta:g})",
     )
     sample.add_argument(
         "--metric",
@@ -109,36 +111,22 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     sample.add_argument(
         "--feature-angle",
         type=float,
-        help="mesh edges sharper than this many degrees hold a row of samples (default 60; 0: none)",
+        help="mesh edges sharper than this many degrees hold a row of samples "
+        f"(default {defaults.feature_angle:g}; 0: none)",
     )
     sample.add_argument(
         "--min-distance",
         type=float,
-        help="push pairs closer than this many hexagonal spacings apart at the end (default 0.7; 0: none)",
+        help="push pairs closer than this many hexagonal spacings apart at the end "
+        f"(default {defaults.min_distance:g}; 0: none)",
     )
     sample.add_argument("--png", type=Path, help="also write a PNG picture of the samples")
-    sample.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run ``surfwbn sample``; returns the exit status."""
-    from ..api import sample
-    from ..classes import class_spec
-    from ..density import image_density
-    from ..io import bundled_mesh_path, check_output_path, load_surface, save_samples
-    from ..pointset import PointSurface
+def _config_from(args: argparse.Namespace):
+    """The sampler settings the options ask for (defaults where an option is not given)."""
     from ..sampler import SamplerConfig
-    from ..surface import unit_square
 
-    if args.square and args.mesh is not None:
-        raise ValueError("give either a mesh or --square, not both")
-    if args.square and args.points:
-        raise ValueError("--points reads a file: give a point cloud instead of --square")
-    output = check_output_path(args.output)
-    if args.png is not None and args.png.suffix.lower() != ".png":
-        raise ValueError(f"--png path must end in .png, got {args.png}")
-    if args.png is not None and not (args.png.parent.is_dir() or not str(args.png.parent)):
-        raise FileNotFoundError(f"picture folder does not exist: {args.png.parent}")
     overrides = {
         name: value
         for name, value in (
@@ -163,32 +151,66 @@ def run(args: argparse.Namespace) -> int:
                 f"--min-distance must lie in [0, 1) spacings (0: none), got {args.min_distance:g}"
             )
         overrides["min_distance"] = None if args.min_distance == 0 else args.min_distance
-    config = SamplerConfig(**overrides)
-    spec = class_spec(
-        args.count, combos=args.combos, weights=args.weights, random_weights=args.random_weights
-    )
+    return SamplerConfig(**overrides)
+
+
+def _density_from(args: argparse.Namespace, n_classes: int):
+    """The target density the options ask for, or None for uniform."""
+    from ..api import image_density
+
     if args.density is not None and args.density_image is not None:
         raise ValueError("give either --density or --density-image, not both")
     if args.density_image is not None and not args.square:
         raise ValueError("--density-image applies to --square only; use --density with a mesh")
-    density = None
     if args.density_image is not None:
-        density = image_density(args.density_image)
-    elif args.density is not None:
-        density = _load_vertex_density(args.density, args.mesh, spec.n_classes)
+        return image_density(args.density_image)
+    if args.density is not None:
+        return _load_vertex_density(args.density, args.mesh, n_classes)
+    return None
+
+
+def _surface_from(args: argparse.Namespace):
+    """The surface to sample and its name for the summary: the square, the mesh or the bundled one."""
+    from ..io import bundled_mesh_path, load_surface
+    from ..pointcloud import PointSurface
+    from ..surface import unit_square
+
     if args.square:
-        surface, source = unit_square(), "unit square"
-    else:
-        mesh = args.mesh if args.mesh is not None else bundled_mesh_path()
-        surface, source = load_surface(mesh, points=args.points), str(mesh)
-        if isinstance(surface, PointSurface) and not args.quiet:
-            notes = [f"point cloud of {surface.size} points"]
-            if surface.duplicates_removed:
-                notes.append(f"{surface.duplicates_removed} duplicates removed")
-            if surface.outliers_removed:
-                notes.append(f"{surface.outliers_removed} outliers removed")
-            notes.append("normals estimated" if surface.normals_estimated else "normals read")
-            print(f"{mesh}: " + ", ".join(notes), file=sys.stderr)
+        return unit_square(), "unit square"
+    mesh = args.mesh if args.mesh is not None else bundled_mesh_path()
+    surface = load_surface(mesh, points=args.points)
+    if isinstance(surface, PointSurface) and not args.quiet:
+        notes = [f"point cloud of {surface.size} points"]
+        if surface.duplicates_removed:
+            notes.append(f"{surface.duplicates_removed} duplicates removed")
+        if surface.outliers_removed:
+            notes.append(f"{surface.outliers_removed} outliers removed")
+        notes.append("normals estimated" if surface.normals_estimated else "normals read")
+        print(f"{mesh}: " + ", ".join(notes), file=sys.stderr)
+    return surface, str(mesh)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``surfwbn sample``; returns the exit status."""
+    from ..api import sample
+    from ..classes import class_spec
+    from ..io import check_output_path, save_samples
+
+    if args.square and args.mesh is not None:
+        raise ValueError("give either a mesh or --square, not both")
+    if args.square and args.points:
+        raise ValueError("--points reads a file: give a point cloud instead of --square")
+    output = check_output_path(args.output)
+    if args.png is not None and args.png.suffix.lower() != ".png":
+        raise ValueError(f"--png path must end in .png, got {args.png}")
+    if args.png is not None and not (args.png.parent.is_dir() or not str(args.png.parent)):
+        raise FileNotFoundError(f"picture folder does not exist: {args.png.parent}")
+    config = _config_from(args)
+    spec = class_spec(
+        args.count, combos=args.combos, weights=args.weights, random_weights=args.random_weights
+    )
+    density = _density_from(args, spec.n_classes)
+    surface, source = _surface_from(args)
 
     start = time.perf_counter()
     with Progress(config.iteration_cap(spec.n_classes), quiet=args.quiet) as progress:

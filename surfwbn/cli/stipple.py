@@ -13,7 +13,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     """Register ``stipple`` on the subcommand table ``commands``."""
-    from ..stipple import MODELS
+    from ..apps.stipple import MODELS
 
     stipple = commands.add_parser(
         "stipple",
@@ -45,10 +45,9 @@ def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn stipple``; returns the exit status."""
     import numpy as np
 
-    from ..density import read_image
-    from ..io import check_suffix, save_arrays
+    from ..apps.stipple import stipple_image
+    from ..io import check_suffix, read_image, save_arrays
     from ..plotting import render_stippling_png, write_stippling_svg
-    from ..stipple import stipple_image
 
     output = check_suffix(args.output, (".svg",), "output")
     points_path = check_suffix(args.points or args.output.with_suffix(".npz"), (".npz",), "--points file")

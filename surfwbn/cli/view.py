@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ._common import counts
+from ._common import add_sampler_options, counts
 
 __all__ = ["add_parser", "run"]
 
@@ -43,15 +43,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     view.add_argument(
         "-n", "--count", type=counts, default=[2000], help="samples, or per class: 2000,2000 (default 2000)"
     )
-    view.add_argument(
-        "--eps",
-        type=float,
-        help="entropic regularisation relative to area/n (default 0.22 on a surface, 0.25 on the plane)",
-    )
-    view.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    view.add_argument(
-        "--max-iter", type=int, help="iterations of a run (default 16, or 80 with several classes)"
-    )
+    add_sampler_options(view, quiet_help="no summary line with --screenshot")
     view.add_argument(
         "--screenshot", type=Path, help="sample to the end, write this .png off screen and exit (no window)"
     )
@@ -80,7 +72,6 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         default=Path("surfwbn_view.png"),
         help="where the k key writes a screenshot (default surfwbn_view.png)",
     )
-    view.add_argument("-q", "--quiet", action="store_true", help="no summary line with --screenshot")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -90,12 +81,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.square and args.mesh is not None:
         raise ValueError("give either a mesh or --square, not both")
+    # the viewer is a package of its own (installed as surfwbn_viewer, with pyvista from the
+    # viewer extra): imported here, so that the other commands never need it
     try:
         from surfwbn_viewer import Display, new_state, run_to_end
         from surfwbn_viewer.window import ViewerWindow, display_available, render_picture
     except ImportError as error:
         print(
-            f"surfwbn view: error: the viewer package is missing ({error}); reinstall surfwbn",
+            f"surfwbn view: error: the viewer is not installed ({error}): pip install 'surfwbn[viewer]'",
             file=sys.stderr,
         )
         return 1

@@ -15,10 +15,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial import Delaunay, cKDTree
 
-from .quadrature import voronoi_centroids
+from .._geometry import hex_spacing, tangent_frames
+from ..quadrature import voronoi_centroids
 
 if TYPE_CHECKING:
-    from .sampler import SamplerState, SamplingProblem
+    from ..sampler import SamplerState, SamplingProblem
 
 __all__ = [
     "SpacingStats",
@@ -61,11 +62,6 @@ class SpacingStats:
     p05: float
     d_hex: float
     count: int
-
-
-def hex_spacing(area: float, n: int) -> float:
-    """Nearest-neighbour distance of ``n`` points in a hexagonal lattice covering ``area``."""
-    return float(np.sqrt(2.0 * area / (np.sqrt(3.0) * n)))
 
 
 def spacing_stats(points: np.ndarray, area: float, *, mask: np.ndarray | None = None) -> SpacingStats:
@@ -341,7 +337,7 @@ def plan_conflicts_ratio(problem: SamplingProblem, state: SamplerState) -> float
     ValueError
         If the problem has one class, or no measure holds every class.
     """
-    from .sampler import desired_centroids
+    from ..sampler import desired_centroids
 
     n_classes = problem.spec.n_classes
     measures = problem.measures
@@ -460,14 +456,10 @@ def orientational_order(
 
     Examples
     --------
-    >>> from surfwbn.pointsets import hex_lattice
+    >>> from surfwbn.analysis import hex_lattice
     >>> round(orientational_order(hex_lattice(26, 30), periodic=True), 4)
     1.0
     """
-    from scipy.spatial import Delaunay
-
-    from .spectrum import tangent_frames
-
     points = np.asarray(points, dtype=np.float64)
     n = len(points)
     if normals is None:
@@ -490,7 +482,7 @@ def orientational_order(
     # surfaces: each point's Voronoi neighbours among its nearest points in its tangent plane
     k = int(min(neighbours, n - 1))
     _, near = cKDTree(points).query(points, k=k + 1)
-    t1, t2 = tangent_frames(np.asarray(normals, dtype=np.float64))
+    t1, t2 = tangent_frames(np.asarray(normals, dtype=np.float64), reference="x")
     delta = points[near[:, 1:]] - points[:, None, :]
     local = np.stack([np.einsum("nkd,nd->nk", delta, t1), np.einsum("nkd,nd->nk", delta, t2)], axis=-1)
     linked, bounded = _voronoi_neighbours(local)

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import positive_int
-from .classes import class_spec
-from .density import raster_density
-from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
-from .surface import planar_rectangle
+from .._validate import positive_int
+from ..classes import class_spec
+from ..density import raster_density
+from ..sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
+from ..surface import planar_rectangle
 
 __all__ = ["MODELS", "InkChannels", "Stippling", "decompose", "ink_counts", "stipple_image"]
 
@@ -203,7 +203,7 @@ def stipple_image(
     Parameters
     ----------
     rgb : (rows, cols, 3) float array
-        The image, RGB in [0, 1], row 0 at the top (:func:`surfwbn.density.read_image`).
+        The image, RGB in [0, 1], row 0 at the top (:func:`surfwbn.io.read_image`).
     n : int
         Dots in all.
     model : {"rgb-cmyk-k", "cmyk"}

@@ -1,4 +1,4 @@
-"""One analysis of a point set on its domain: every statistic of :mod:`analysis` and :mod:`spectrum`.
+"""One analysis of a point set on its domain: every statistic of the analysis package.
 
 :func:`make_domain` prepares a surface once (a fine refinement for capacity, coverage and
 the distance of samples to the surface; its boundary); :func:`analyze_points` then measures
@@ -13,8 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._validate import points_array
-from .analysis import (
+from .._validate import points_array
+from ..projection import SurfaceProjector, build_projector, project
+from ..surface import RefinedSurface, Surface, refine
+from .dda import DifferentialSpectrum, differential_spectrum
+from .plane_spectrum import PlaneSpectrum, plane_spectrum
+from .spacing import (
     CapacityStats,
     SpacingStats,
     hex_spacing,
@@ -23,9 +27,6 @@ from .analysis import (
     relative_radius,
     spacing_stats,
 )
-from .projection import SurfaceProjector, build_projector, project
-from .spectrum import DifferentialSpectrum, PlaneSpectrum, differential_spectrum, plane_spectrum
-from .surface import RefinedSurface, Surface, refine
 
 __all__ = ["Domain", "make_domain", "SetAnalysis", "analyze_points", "local_density", "boundary_distance"]
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from surfwbn.pointset import find_holes, make_point_surface, mls_project, voronoi_pieces
+from surfwbn.pointcloud import find_holes, make_point_surface, mls_project, voronoi_pieces
 from surfwbn.quadrature import surface_quadrature
 from surfwbn.sampler import SamplerConfig, prepare, sample_surface
 

@@ -18,15 +18,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._validate import positive_float
-from .classes import point_measures
-from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, config_for, sample_surface
-from .surface import planar_rectangle
+from .._validate import positive_float
+from ..classes import point_measures
+from ..sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, config_for, sample_surface
+from ..surface import planar_rectangle
 
 #: The sampler settings of an abstraction: a plain barycentric step (θ = 0.8) and ε = 0.2.
-#: The targets are random point sets; on the three-class scatter the over-relaxed default
-#: step (θ = 1.8) let a few representatives of one class close in on each other (union 1st
-#: percentile of nearest-neighbour distance 1.7× a random subset's, against 6× with these).
+#: The targets are random point sets, on which the over-relaxed default step lets a few
+#: representatives of one class close in on each other.
 ABSTRACTION_CONFIG = SamplerConfig(eps=0.2, theta=0.8)
 
 __all__ = ["Abstraction", "abstract_scatter", "representative_counts", "point_effective_area"]

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .surface import Surface
+from ..surface import Surface
 
 __all__ = ["hex_lattice", "random_square", "jittered_grid", "dart_throwing", "random_on_surface"]
 

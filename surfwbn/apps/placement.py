@@ -12,9 +12,9 @@ that objects do not overlap for a relative radius lambda up to 0.5 (Section 4); 
 are scaled to lambda r_c with lambda = 0.5 by default.
 
 The sampler alone meets that bound on the plane; on a curved mesh a few objects of
-different classes can come closer (measured: 6 of 2200 on spot at 200/1000/1000). A short
-separation then pushes every pair of objects that overlap apart along the surface
-(:func:`separate_objects`), moving only those objects, until none overlaps.
+different classes can come closer. A short separation then pushes every pair of objects
+that overlap apart along the surface (:func:`separate_objects`), moving only those
+objects, until none overlaps.
 """
 
 from __future__ import annotations
@@ -25,17 +25,18 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .classes import class_spec
-from .projection import build_projector, project
-from .quadrature import quadrature_spacing
-from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
-from .separation import Separation, separate
-from .surface import Surface, refine
+from .._geometry import tangent_frames
+from ..classes import class_spec
+from ..projection import build_projector, project
+from ..quadrature import quadrature_spacing
+from ..sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
+from ..separation import Separation, separate
+from ..surface import Surface, refine
 
 __all__ = [
     "Placement",
     "place_objects",
-    "tangent_frames",
+    "random_tangent_frames",
     "overlap_ratios",
     "separate_objects",
     "Separation",
@@ -142,8 +143,11 @@ def separate_objects(
     return separate(projector, points, normals, face_index, radii, max_steps=max_steps, margin=margin)
 
 
-def tangent_frames(normals: np.ndarray, seed: SeedLike = None) -> tuple[np.ndarray, np.ndarray]:
+def random_tangent_frames(normals: np.ndarray, seed: SeedLike = None) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal tangent frames about unit normals, each turned by a random angle.
+
+    The objects' orientations: the fixed frame of :func:`surfwbn._geometry.tangent_frames`
+    turned about each normal by an angle drawn uniformly from [0, 2 pi).
 
     Parameters
     ----------
@@ -158,17 +162,13 @@ def tangent_frames(normals: np.ndarray, seed: SeedLike = None) -> tuple[np.ndarr
 
     Examples
     --------
-    >>> t, b = tangent_frames(np.array([[0.0, 0.0, 1.0]]), seed=0)
+    >>> t, b = random_tangent_frames(np.array([[0.0, 0.0, 1.0]]), seed=0)
     >>> bool(abs(t @ [0, 0, 1.0]).max() < 1e-12 and np.allclose(np.cross([0, 0, 1.0], t), b))
     True
     """
     rng = np.random.default_rng(seed)
     normals = np.asarray(normals, dtype=np.float64)
-    # a reference axis far from each normal: the coordinate axis of its smallest component
-    reference = np.eye(3)[np.argmin(np.abs(normals), axis=1)]
-    start = np.cross(normals, reference)
-    start /= np.linalg.norm(start, axis=1, keepdims=True)
-    side = np.cross(normals, start)
+    start, side = tangent_frames(normals)
     angle = rng.uniform(0.0, 2 * np.pi, len(normals))[:, None]
     tangents = np.cos(angle) * start + np.sin(angle) * side
     return tangents, np.cross(normals, tangents)
@@ -225,7 +225,7 @@ def place_objects(
         separation = separate_objects(surface, points, normals, radii, face_index=sampled_faces)
         points, normals = separation.points, separation.normals
         face_index = surface.source_face[separation.face_index]
-    tangents, bitangents = tangent_frames(normals, rng)
+    tangents, bitangents = random_tangent_frames(normals, rng)
     return Placement(
         points=points,
         normals=normals,

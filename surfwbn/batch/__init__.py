@@ -1,0 +1,69 @@
+"""Sampling many meshes with the same settings on a Dask cluster, resumable through a manifest.
+
+A batch is a list of mesh files (a glob pattern), one output folder and one set of
+:class:`BatchSettings`. Each shape is one Dask task, :func:`sample_shape`, which reads the
+mesh, samples it with :func:`surfwbn.sample` and sends the samples and their spacing
+statistics back; this process writes each output atomically (temporary file, then rename)
+and appends one line per shape to ``manifest.jsonl`` in the output folder:
+
+``input`` (absolute path), ``sha256`` (of the input's bytes), ``output`` (relative to the
+folder), ``status`` (``done`` or ``failed``), ``error``, ``settings``, ``seconds`` and
+``cpu_seconds`` (on the worker), ``finished`` (UTC time), ``points``, ``quality`` (δ_min,
+δ_avg, percentiles, iterations, energy), ``normalization`` (centre and scale, with
+``unit-sphere``) and ``worker``.
+
+A rerun reads the manifest and skips every shape whose output exists and whose record has
+the same input hash (the settings must be those of the earlier run, or the run is refused);
+a shape that failed is skipped too unless ``retry_failed``. The manifest keeps one line per
+shape: it is compacted when a batch opens the folder and when it ends, and a line torn by a
+killed run is dropped. The workers read the meshes by path, so on a cluster of several
+machines the inputs must be on a filesystem they share; only this process writes.
+
+Modules: ``settings`` (:class:`BatchSettings`, :data:`BATCH_CONFIG`), ``manifest`` (the
+shapes, the manifest and the plan), ``worker`` (the task of one shape), ``lock`` (the output
+folder), ``client`` (the Dask cluster), ``run`` (the run loop, :func:`sample_batch`).
+"""
+
+from .client import dask_client
+from .lock import check_output_folder, output_folder
+from .manifest import (
+    MANIFEST_NAME,
+    BatchPlan,
+    ShapeTask,
+    check_settings,
+    file_sha256,
+    find_shapes,
+    open_manifest,
+    plan_batch,
+    read_manifest,
+    write_manifest,
+)
+from .run import BatchSummary, run_batch, sample_batch
+from .settings import BATCH_CONFIG, FORMATS, NORMALIZATIONS, BatchSettings
+from .worker import ShapeSamples, normalize_unit_sphere, sample_shape
+
+__all__ = [
+    "MANIFEST_NAME",
+    "FORMATS",
+    "NORMALIZATIONS",
+    "BATCH_CONFIG",
+    "BatchSettings",
+    "ShapeTask",
+    "ShapeSamples",
+    "BatchPlan",
+    "BatchSummary",
+    "find_shapes",
+    "file_sha256",
+    "read_manifest",
+    "write_manifest",
+    "open_manifest",
+    "check_settings",
+    "plan_batch",
+    "normalize_unit_sphere",
+    "sample_shape",
+    "check_output_folder",
+    "output_folder",
+    "dask_client",
+    "run_batch",
+    "sample_batch",
+]

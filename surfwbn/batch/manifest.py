@@ -1,0 +1,281 @@
+"""The manifest of a batch: which shapes there are, which are done, and the lines that record them."""
+
+from __future__ import annotations
+
+import datetime
+import glob
+import hashlib
+import json
+import logging
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .._atomic import atomic_write
+from .settings import BatchSettings
+
+if TYPE_CHECKING:
+    from .worker import ShapeSamples
+
+__all__ = [
+    "MANIFEST_NAME",
+    "ShapeTask",
+    "BatchPlan",
+    "find_shapes",
+    "file_sha256",
+    "read_manifest",
+    "write_manifest",
+    "open_manifest",
+    "check_settings",
+    "plan_batch",
+    "shape_record",
+]
+
+log = logging.getLogger(__name__)
+
+MANIFEST_NAME = "manifest.jsonl"
+
+
+@dataclass(frozen=True)
+class ShapeTask:
+    """One shape to sample.
+
+    Attributes
+    ----------
+    source : Path
+        Absolute path of the mesh file.
+    output : str
+        Output path relative to the output folder, with ``/`` separators.
+    sha256 : str or None
+        Hex digest of the file's bytes (None when it could not be read).
+    """
+
+    source: Path
+    output: str
+    sha256: str | None
+
+
+@dataclass(frozen=True)
+class BatchPlan:
+    """Shapes to sample and shapes the manifest already holds.
+
+    Attributes
+    ----------
+    todo : tuple of ShapeTask
+    skipped : tuple of dict
+        Manifest records of the shapes skipped (status ``done``, or ``failed`` when failed
+        shapes are not retried).
+    """
+
+    todo: tuple[ShapeTask, ...]
+    skipped: tuple[dict, ...]
+
+    @property
+    def total(self) -> int:
+        """Number of shapes in the batch."""
+        return len(self.todo) + len(self.skipped)
+
+    @property
+    def skipped_failed(self) -> int:
+        """Skipped shapes that had failed in an earlier run."""
+        return sum(record["status"] == "failed" for record in self.skipped)
+
+
+def _pattern_base(pattern: str) -> Path:
+    parts = Path(pattern).parts
+    fixed = []
+    for part in parts[:-1]:
+        if glob.has_magic(part):
+            break
+        fixed.append(part)
+    return Path(*fixed) if fixed else Path(".")
+
+
+def find_shapes(pattern: str, out_dir: str | os.PathLike, format: str = "npz") -> list[tuple[Path, str]]:
+    """The files matching a glob pattern and the output path of each.
+
+    Parameters
+    ----------
+    pattern : str
+        A glob pattern; ``**`` matches any number of folders (``meshes/**/*.obj``).
+    out_dir : str or path-like
+        The output folder; files inside it are not inputs.
+    format : {"npz", "ply"}
+        Output extension.
+
+    Returns
+    -------
+    list of (Path, str)
+        Absolute input path and output path relative to ``out_dir``: the input's path
+        relative to the pattern's fixed leading folders, with the extension replaced, so that
+        files of the same name in different folders (``*/model.obj``) stay apart.
+
+    Raises
+    ------
+    ValueError
+        If nothing matches, or two inputs would be written to the same output.
+    """
+    out_dir = Path(os.path.abspath(out_dir))
+    base = Path(os.path.abspath(_pattern_base(pattern)))
+    matches = []
+    for name in sorted(glob.glob(pattern, recursive=True)):
+        path = Path(os.path.abspath(name))  # symbolic links kept, so that folders stay as named
+        if path.is_file() and not path.is_relative_to(out_dir):
+            matches.append(path)
+    if not matches:
+        raise ValueError(f"no file matches {pattern!r}")
+    shapes: list[tuple[Path, str]] = []
+    seen: dict[str, Path] = {}
+    for path in matches:
+        relative = path.relative_to(base) if path.is_relative_to(base) else Path(path.name)
+        output = relative.with_suffix(f".{format}").as_posix()
+        if output in seen:
+            raise ValueError(f"{seen[output]} and {path} would both be written to {output}")
+        seen[output] = path
+        shapes.append((path, output))
+    return shapes
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """Hex SHA-256 digest of a file's bytes, read in 1 MiB blocks."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def read_manifest(path: str | os.PathLike) -> dict[str, dict]:
+    """The records of a manifest, the last one per output; {} when the file does not exist.
+
+    A torn last line (a run killed while writing it) is dropped.
+
+    Raises
+    ------
+    ValueError
+        If a line other than the last is not a JSON record with an ``output``.
+    """
+    path = Path(path)
+    if not path.exists():
+        return {}
+    lines = path.read_text(encoding="utf-8").splitlines()
+    records: dict[str, dict] = {}
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+            output = record["output"]
+        except (json.JSONDecodeError, KeyError, TypeError):
+            if number == len(lines):
+                log.warning("%s: dropping torn last line %d", path, number)
+                continue
+            raise ValueError(f"{path}: line {number} is not a manifest record") from None
+        records[output] = record
+    return records
+
+
+def write_manifest(path: str | os.PathLike, records: Iterable[Mapping]) -> None:
+    """Replace a manifest atomically with ``records``, one JSON line each."""
+    path = Path(path)
+    with atomic_write(path) as handle:
+        for record in records:
+            handle.write((json.dumps(record, sort_keys=True) + "\n").encode("utf-8"))
+
+
+def open_manifest(out_dir: str | os.PathLike) -> dict[str, dict]:
+    """Read the manifest of an output folder and rewrite it compacted (one line per shape)."""
+    manifest = Path(out_dir) / MANIFEST_NAME
+    records = read_manifest(manifest)
+    if manifest.exists():
+        write_manifest(manifest, records.values())
+    return records
+
+
+def check_settings(
+    records: Mapping[str, Mapping], settings: BatchSettings, manifest: str | os.PathLike
+) -> None:
+    """Refuse to resume a batch with settings other than those its manifest was written with.
+
+    Raises
+    ------
+    ValueError
+        Naming the first setting that differs, its earlier and its requested value.
+    """
+    current = json.loads(json.dumps(settings.as_dict()))
+    for record in records.values():
+        earlier = record.get("settings", {})
+        for key in sorted(set(current) | set(earlier)):
+            if earlier.get(key) != current.get(key):
+                raise ValueError(
+                    f"{manifest} was written with {key}={earlier.get(key)!r}, this run asks for "
+                    f"{key}={current.get(key)!r}: use the same settings or another output folder"
+                )
+
+
+def plan_batch(
+    shapes: Sequence[tuple[Path, str]],
+    out_dir: str | os.PathLike,
+    records: Mapping[str, Mapping],
+    *,
+    retry_failed: bool = False,
+) -> BatchPlan:
+    """Split the shapes into those to sample and those the manifest already holds.
+
+    A shape is skipped when its record has the input's current SHA-256 and either status
+    ``done`` with the output file present, or status ``failed`` (unless ``retry_failed``).
+    The records' settings are assumed checked (:func:`check_settings`).
+
+    Parameters
+    ----------
+    shapes : sequence of (Path, str)
+        From :func:`find_shapes`.
+    out_dir : str or path-like
+    records : mapping
+        From :func:`read_manifest`.
+    retry_failed : bool
+        Sample the shapes that failed before again.
+
+    Returns
+    -------
+    BatchPlan
+    """
+    out_dir = Path(out_dir)
+    todo: list[ShapeTask] = []
+    skipped: list[dict] = []
+    for source, output in shapes:
+        try:
+            digest = file_sha256(source)
+        except OSError:
+            digest = None  # the worker reports why it cannot be read
+        record = records.get(output)
+        if record is not None and digest is not None and record.get("sha256") == digest:
+            if record.get("status") == "done" and (out_dir / output).is_file():
+                skipped.append(dict(record))
+                continue
+            if record.get("status") == "failed" and not retry_failed:
+                skipped.append(dict(record))
+                continue
+        todo.append(ShapeTask(source=source, output=output, sha256=digest))
+    return BatchPlan(todo=tuple(todo), skipped=tuple(skipped))
+
+
+def shape_record(task: ShapeTask, samples: ShapeSamples, settings: BatchSettings) -> dict:
+    """The manifest line of one shape: what was sampled, how, by whom and how well."""
+    return {
+        "input": str(task.source),
+        "sha256": task.sha256,
+        "output": task.output,
+        "status": "failed" if samples.error is not None else "done",
+        "error": samples.error,
+        "settings": settings.as_dict(),
+        "seconds": round(samples.seconds, 4),
+        "cpu_seconds": round(samples.cpu_seconds, 4),
+        "finished": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "points": 0 if samples.points is None else len(samples.points),
+        "quality": samples.quality or None,
+        "normalization": samples.normalization,
+        "worker": samples.worker,
+    }

@@ -1,0 +1,215 @@
+"""Running a batch: submit the shapes left, write each output and its manifest line as it arrives."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..io import save_samples
+from .client import dask_client
+from .lock import output_folder
+from .manifest import (
+    MANIFEST_NAME,
+    BatchPlan,
+    check_settings,
+    find_shapes,
+    open_manifest,
+    plan_batch,
+    read_manifest,
+    shape_record,
+    write_manifest,
+)
+from .settings import BatchSettings
+from .worker import ShapeSamples, one_line, sample_shape
+
+__all__ = ["BatchSummary", "run_batch", "sample_batch"]
+
+
+@dataclass(frozen=True)
+class BatchSummary:
+    """Counts and time of one run of a batch.
+
+    Attributes
+    ----------
+    done, failed : int
+        Shapes sampled, and shapes that failed, in this run.
+    skipped : int
+        Shapes skipped because the manifest already holds them.
+    seconds : float
+        Wall time from the first submission to the last result (0 when nothing ran).
+    skipped_failed : int
+        Skipped shapes that had failed in an earlier run (part of ``skipped``).
+    cluster_seconds : float
+        Time taken to start or reach the cluster and its workers (0 when none was needed).
+    """
+
+    done: int
+    skipped: int
+    failed: int
+    seconds: float
+    skipped_failed: int = 0
+    cluster_seconds: float = 0.0
+
+    @property
+    def total(self) -> int:
+        return self.done + self.skipped + self.failed
+
+    @property
+    def shapes_per_minute(self) -> float:
+        """Shapes processed (done or failed) per minute of wall time; 0 when nothing ran."""
+        processed = self.done + self.failed
+        return 60.0 * processed / self.seconds if self.seconds > 0 else 0.0
+
+
+def run_batch(
+    client,
+    plan: BatchPlan,
+    out_dir: str | os.PathLike,
+    settings: BatchSettings,
+    *,
+    callback: Callable[[dict], None] | None = None,
+) -> BatchSummary:
+    """Sample the shapes of a plan on a Dask cluster, writing outputs and manifest lines.
+
+    Each result is written as it arrives: the output atomically, then its manifest line
+    (flushed to disk), so a run killed at any point leaves complete outputs and records
+    only. At the end the manifest is compacted to one line per shape.
+
+    Parameters
+    ----------
+    client : distributed.Client
+    plan : BatchPlan
+    out_dir : str or path-like
+        The output folder, already created (see :func:`output_folder`).
+    settings : BatchSettings
+    callback : callable, optional
+        Called with each new manifest record, in the order shapes finish.
+
+    Returns
+    -------
+    BatchSummary
+    """
+    from distributed import as_completed
+
+    out_dir = Path(out_dir)
+    manifest = out_dir / MANIFEST_NAME
+    start = time.perf_counter()
+    pending = {
+        client.submit(sample_shape, str(task.source), settings, pure=False): task for task in plan.todo
+    }
+    done = failed = 0
+    try:
+        with open(manifest, "a", encoding="utf-8") as lines:
+            for future in as_completed(list(pending)):
+                task = pending.pop(future)
+                try:
+                    samples = future.result()
+                except Exception as error:  # the worker died or the task was lost
+                    samples = ShapeSamples.failure(f"the task was lost: {one_line(error)}")
+                future.release()
+                if samples.error is None and len(samples.points) != settings.n:
+                    samples = dataclasses.replace(
+                        samples, error=f"{len(samples.points)} samples instead of {settings.n}"
+                    )
+                if samples.error is None:
+                    target = out_dir / task.output
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    save_samples(
+                        target,
+                        samples.points,
+                        samples.normals,
+                        samples.face_index,
+                        settings=samples.file_settings,
+                    )
+                    done += 1
+                else:
+                    failed += 1
+                record = shape_record(task, samples, settings)
+                lines.write(json.dumps(record, sort_keys=True) + "\n")
+                lines.flush()
+                os.fsync(lines.fileno())
+                if callback is not None:
+                    callback(record)
+    finally:
+        for future in pending:
+            future.cancel()
+    seconds = time.perf_counter() - start
+    write_manifest(manifest, read_manifest(manifest).values())
+    return BatchSummary(
+        done=done,
+        skipped=len(plan.skipped),
+        failed=failed,
+        seconds=seconds,
+        skipped_failed=plan.skipped_failed,
+    )
+
+
+def sample_batch(
+    pattern: str,
+    out_dir: str | os.PathLike,
+    settings: BatchSettings,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    timeout: float = 10.0,
+    retry_failed: bool = False,
+    on_plan: Callable[[BatchPlan], None] | None = None,
+    callback: Callable[[dict], None] | None = None,
+) -> BatchSummary:
+    """Sample every mesh matching ``pattern`` into ``out_dir``, resuming an earlier run.
+
+    The steps: :func:`find_shapes`, :func:`output_folder`, :func:`open_manifest`,
+    :func:`check_settings`, :func:`plan_batch`, then (only when some shape is left)
+    :func:`dask_client` and :func:`run_batch`.
+
+    Parameters
+    ----------
+    pattern : str
+        Glob pattern of mesh files (``**`` for any folders).
+    out_dir : str or path-like
+        Output folder, created if needed; holds the outputs and ``manifest.jsonl``.
+    settings : BatchSettings
+        Must equal those of the manifest's earlier runs.
+    workers, scheduler, timeout
+        The cluster: see :func:`dask_client`.
+    retry_failed : bool
+        Sample the shapes that failed before again.
+    on_plan : callable, optional
+        Called with the :class:`BatchPlan` once the cluster is up (at once when nothing is left).
+    callback : callable, optional
+        Called with each new manifest record.
+
+    Returns
+    -------
+    BatchSummary
+
+    Raises
+    ------
+    ValueError
+        No file matches, two files would share an output, or the settings differ from the
+        manifest's.
+    OSError
+        The folder cannot be created or is held by another batch; the cluster cannot be
+        reached.
+    """
+    shapes = find_shapes(pattern, out_dir, settings.format)
+    with output_folder(out_dir) as out:
+        records = open_manifest(out)
+        check_settings(records, settings, out / MANIFEST_NAME)
+        plan = plan_batch(shapes, out, records, retry_failed=retry_failed)
+        if not plan.todo:
+            if on_plan is not None:
+                on_plan(plan)
+            return BatchSummary(0, len(plan.skipped), 0, 0.0, skipped_failed=plan.skipped_failed)
+        start = time.perf_counter()
+        with dask_client(workers=workers, scheduler=scheduler, timeout=timeout) as client:
+            cluster_seconds = time.perf_counter() - start
+            if on_plan is not None:
+                on_plan(plan)
+            summary = run_batch(client, plan, out, settings, callback=callback)
+        return dataclasses.replace(summary, cluster_seconds=cluster_seconds)

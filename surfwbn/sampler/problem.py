@@ -1,0 +1,285 @@
+"""The sampler's data: the problem fixed for a run, the state between iterations, the result."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._geometry import hex_spacing
+from ..classes import ClassSpec, Measure
+from ..cost import NeighbourTable, QuadTrees
+from ..features import FeatureLines
+from ..geodesic import GeodesicTable
+from ..pointcloud import PointSurface
+from ..projection import MLSProjector, SurfaceProjector
+from ..quadrature import Quadrature
+from ..surface import Surface
+from .config import SamplerConfig
+
+__all__ = [
+    "SeedLike",
+    "SamplingProblem",
+    "SamplerState",
+    "SampleResult",
+    "quadrature_masses_of",
+]
+
+
+SeedLike = int | np.random.Generator | None
+
+
+@dataclass(frozen=True)
+class SamplingProblem:
+    """Everything about one sampling task that does not change between iterations.
+
+    Attributes
+    ----------
+    surface : Surface or PointSurface
+        A mesh or a point cloud.
+    quadrature : Quadrature
+        The shared discretisation (Y, area masses) of the surface.
+    projector : SurfaceProjector or MLSProjector
+        Closest-point search on a mesh, or MLS projection.
+    spec : ClassSpec
+        Classes, combined classes and weights.
+    measures : tuple of Measure
+        One per class and combined class: its samples, masses, target and eps.
+    classes : (N,) int array
+        Class of each sample.
+    config : SamplerConfig
+    class_masses : tuple of (m,) float arrays
+        Each class's target measure on the shared quadrature.
+    geodesic : GeodesicTable or None
+        The quadrature pairs whose distance along the surface exceeds the chord (geodesic
+        metric only).
+    coarse_quadratures : tuple of Quadrature
+        Coarser quadratures of the same surface for measures of fewer samples (a class
+        of n_i samples needs only n_i / quad_ratio points); a measure's ``level`` k > 0
+        refers to the (k-1)-th.
+    quad_trees : tuple of QuadTrees
+        Per measure, the KD-trees of its quadrature points
+        (:func:`~surfwbn.cost.quad_trees`), built once for the neighbour searches
+        (empty: built at each search).
+    lines : FeatureLines or None
+        Sharp feature lines that hold some samples (see ``SamplerConfig.feature_angle``).
+    on_lines : (N,) bool array or None
+        The samples held on the lines between their corners; None without lines.
+    at_corners : (N,) bool array or None
+        The samples that stay at the lines' corners, the last ones, in the order of
+        ``lines.corners``; None without lines.
+    line_branch : int array or None
+        The branch of the lines (``lines.branch_pieces``) each sample of ``on_lines``
+        keeps to.
+    beside_lines : (m,) bool array or None
+        The quadrature points within a cost's cut-off radius of the lines, whose pairs
+        take the sharp crease's correction (:func:`~surfwbn.cost.crease_corrected_cost`).
+    """
+
+    surface: Surface | PointSurface
+    quadrature: Quadrature
+    projector: SurfaceProjector | MLSProjector
+    spec: ClassSpec
+    measures: tuple[Measure, ...]
+    classes: np.ndarray
+    config: SamplerConfig
+    class_masses: tuple[np.ndarray, ...]
+    geodesic: GeodesicTable | None = None
+    coarse_quadratures: tuple[Quadrature, ...] = ()
+    quad_trees: tuple[QuadTrees, ...] = field(default=(), repr=False)
+    lines: FeatureLines | None = field(default=None, repr=False)
+    on_lines: np.ndarray | None = field(default=None, repr=False)
+    at_corners: np.ndarray | None = field(default=None, repr=False)
+    line_branch: np.ndarray | None = field(default=None, repr=False)
+    beside_lines: np.ndarray | None = field(default=None, repr=False)
+
+    @functools.cached_property
+    def uniform_target(self) -> bool:
+        """Whether every class's target is the area measure itself (no density, no points)."""
+        return self.shared_target and _is_uniform(self.class_masses[0], self.quadrature)
+
+    @functools.cached_property
+    def held(self) -> np.ndarray | None:
+        """(N,) bool array: the samples on feature lines or at their corners (None without lines)."""
+        return None if self.lines is None else self.on_lines | self.at_corners
+
+    @property
+    def n(self) -> int:
+        """Number of samples of all classes."""
+        return len(self.classes)
+
+    def quadrature_of(self, measure: Measure) -> Quadrature:
+        """The quadrature a measure lives on (its ``quad_index`` indexes it)."""
+        return self.quadrature if measure.level == 0 else self.coarse_quadratures[measure.level - 1]
+
+    @functools.cached_property
+    def shared_target(self) -> bool:
+        """Whether every class has the same target measure (always, with one class)."""
+        first = self.class_masses[0]
+        return all(np.allclose(masses, first, rtol=1e-9, atol=0) for masses in self.class_masses[1:])
+
+
+@dataclass(frozen=True)
+class SamplerState:
+    """The sampler between two iterations.
+
+    Attributes
+    ----------
+    points : (N, 3) float array
+        Sample positions, on the surface.
+    face_index : (N,) int array
+        Face (of ``Surface.faces``) under each sample; -1 on a point cloud.
+    normals : (N, 3) float array
+        Unit surface normal at each sample.
+    potentials : tuple of float arrays
+        Per measure, the Sinkhorn potential f of its samples: the warm start of the next
+        solve (None before the first).
+    neighbours : tuple of NeighbourTable or None
+        Per measure, the last neighbour search, reused while the samples stay within its
+        slack.
+    random_key : int
+        Seeds the random weights r_i of each iteration (Eq. 16) when they are used.
+    iteration : int
+        Outer iterations done.
+    energy_history : tuple of float
+        Weighted transport energy sum_i lambda_i <D_i, P_i> / (area / n_i) after each
+        iteration (dimensionless).
+    marginal_error : float
+        Largest L1 sample-marginal error of the last plans.
+    sinkhorn_iterations : int
+        Sinkhorn sweeps of the last iteration, all measures together.
+    converged : bool
+        Whether the energy has stopped changing (relative change below ``tol`` for three
+        iterations in a row).
+    previous_points : (N, 3) float array or None
+        Sample positions before the last iteration (its step carries momentum into the
+        next); None before the first.
+    candidates : (N, k) int array or None
+        Candidate faces of each sample's closest-point search, reused while the sample
+        stays near ``candidate_anchors``, where they were found (meshes only).
+    candidate_anchors : (N, 3) float array or None
+    separated : int
+        Samples that the separation after this iteration pushed (see
+        ``SamplerConfig.separate_last``).
+    """
+
+    points: np.ndarray
+    face_index: np.ndarray
+    normals: np.ndarray
+    potentials: tuple[np.ndarray | None, ...]
+    neighbours: tuple[NeighbourTable | None, ...]
+    random_key: int = 0
+    iteration: int = 0
+    energy_history: tuple[float, ...] = ()
+    marginal_error: float = float("nan")
+    sinkhorn_iterations: int = 0
+    converged: bool = False
+    previous_points: np.ndarray | None = None
+    candidates: np.ndarray | None = field(default=None, repr=False)
+    candidate_anchors: np.ndarray | None = field(default=None, repr=False)
+    separated: int = 0
+
+
+@dataclass(frozen=True)
+class SampleResult:
+    """Blue-noise samples on a surface.
+
+    Attributes
+    ----------
+    points : (N, 3) float array
+        Sample positions, on the surface, class by class.
+    normals : (N, 3) float array
+        Unit normal of the face under each sample (of the MLS surface with MLS projection;
+        on a feature line, the mean of the two faces' normals, see ``on_features``).
+    face_index : (N,) int array
+        Index of that face in the input mesh's face list; -1 for a point cloud.
+    classes : (N,) int array
+        Class of each sample.
+    spec : ClassSpec
+        The classes, combined classes and weights used.
+    energy_history : (iterations,) float array
+        Weighted transport energy per iteration (see ``SamplerState``).
+    iterations : int
+    converged : bool
+    seed : int or None
+        The integer seed used (None when a Generator was passed).
+    config : SamplerConfig
+    quadrature_size : int
+        Number of quadrature points m.
+    eps_absolute : tuple of float
+        The entropic regularisation of each measure in squared length units.
+    seconds : float
+        Wall time of the run.
+    area : float
+        Area of the surface sampled.
+    on_features : (N,) bool array
+        Samples held on sharp feature lines or at their corners (see
+        ``SamplerConfig.feature_angle``); their normals are the mean of the faces' that
+        meet there.
+    separated : int
+        Samples pushed apart after the last iteration (see ``SamplerConfig.min_distance``).
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    face_index: np.ndarray
+    classes: np.ndarray
+    spec: ClassSpec
+    energy_history: np.ndarray
+    iterations: int
+    converged: bool
+    seed: int | None
+    config: SamplerConfig
+    quadrature_size: int
+    eps_absolute: tuple[float, ...]
+    seconds: float
+    area: float
+    on_features: np.ndarray
+    separated: int = 0
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return len(self.points)
+
+    @property
+    def class_radii(self) -> np.ndarray:
+        """Approximate disk radius of each class, shape (k,), in length units.
+
+        Half the hexagonal spacing of the class on the surface, sqrt(2 A / (sqrt(3) n_c)) / 2:
+        an object of this radius at each sample of a class about touches its neighbours of
+        the same class (for a uniform density).
+        """
+        return 0.5 * hex_spacing(self.area, self.spec.counts)
+
+    def settings(self) -> dict[str, object]:
+        """The run's parameters as a flat dict (for file metadata)."""
+        values: dict[str, object] = dict(dataclasses.asdict(self.config))
+        values.update(
+            n=self.n,
+            counts=list(self.spec.counts),
+            combos=["+".join(map(str, c)) for c in self.spec.combos],
+            weights=list(self.spec.weights),
+            random_weights=self.spec.random_weights,
+            equal_sizes=self.spec.equal_sizes,
+            seed=self.seed,
+            iterations=self.iterations,
+            quadrature_size=self.quadrature_size,
+            eps_absolute=list(self.eps_absolute),
+            class_radii=self.class_radii.tolist(),
+            feature_samples=int(self.on_features.sum()),
+            separated=self.separated,
+        )
+        return values
+
+
+def quadrature_masses_of(problem: SamplingProblem, class_index: int) -> np.ndarray:
+    """The target measure of one class on the whole shared quadrature, shape (m,)."""
+    return problem.class_masses[class_index]
+
+
+def _is_uniform(masses: np.ndarray, quadrature: Quadrature) -> bool:
+    # a target measure on the quadrature that is its area measure (a uniform density)
+    return bool(np.allclose(masses, quadrature.masses, rtol=1e-9, atol=0))
