@@ -5,11 +5,15 @@ with Gaussian noise; the bunny's uneven scan also at four times the points), sam
 point-cloud mode, and compared with mesh-mode sampling at the same n: capacity cv against
 the true mesh (nearest-sample assignment of a dense exact-area refinement), over the whole
 surface and away from the mesh's open borders, the holes found in the scan, the samples'
-distance to the true mesh over d_hex, delta_min / delta_avg, and the times of reading the
-cloud (normals, outliers, areas) and of sampling. Prints a table and writes it with the
-JSON to ``benchmarks/results/bench_pointcloud.json`` and ``.md`` (``--out``).
+distance to the true mesh over d_hex, delta_min / delta_avg, the share of the sparse
+half's true area its cells' pieces cover (by the nearest face), and the times of reading
+the cloud (normals, outliers, areas) and of sampling. ``--density subsample`` draws the
+step as a random subsample of a uniform scan, ``--corpus NAME`` adds a corpus mesh and
+``--uneven-only`` leaves out the noisy and the denser scans. Prints a table and writes it
+with the JSON to ``benchmarks/results/bench_pointcloud.json`` and ``.md`` (``--out``).
 
-    python benchmarks/bench_pointcloud.py [--meshes DIR] [-n 2000] [--points 40000] [--out FILE]
+    python benchmarks/bench_pointcloud.py [--meshes DIR] [-n 2000] [--points 40000]
+        [--density step|subsample] [--corpus NAME] [--uneven-only] [--out FILE]
 """
 
 from __future__ import annotations
@@ -61,10 +65,41 @@ def _quality(points: np.ndarray, surface) -> dict:
     }
 
 
+def _sparse_share(cloud, surface) -> float:
+    # the area of the cloud's cells' pieces on the sparse half (by the face of the nearest
+    # piece of a fine exact partition of the mesh) over that half's true area
+    from scipy.spatial import cKDTree
+
+    from data_gen.scans import dense_faces
+    from surfwbn.pointcloud import voronoi_pieces
+    from surfwbn.surface import refine
+
+    dense = dense_faces(surface.vertices, surface.faces)
+    pieces = voronoi_pieces(
+        cloud.points, cloud.normals, cloud.tree, noise=cloud.noise_ratio, holes=cloud.holes
+    )
+    fine = refine(surface, np.sqrt(surface.area / 200000))
+    on_dense = dense[fine.parent_face[cKDTree(fine.centroids).query(pieces.centroids)[1]]]
+    return float(pieces.areas[~on_dense].sum() / surface.face_areas[~dense].sum())
+
+
+def _cases(meshes: dict, points: int, density: str, uneven_only: bool) -> list:
+    cases = [
+        (name, f"10x denser half ({density})", points, {"density_ratio": 10.0, "density": density})
+        for name in meshes
+    ]
+    if "bunny" in meshes and not uneven_only:
+        # four times the points: the sparse half resolves the rims of the bunny's holes
+        cases.append(("bunny", "10x denser half", 4 * points, {"density_ratio": 10.0}))
+        cases.append(("bunny", "noise 0.5 %", points, {"noise": 0.005}))
+    return cases
+
+
 def main() -> int:
     import trimesh
 
     from data_gen.scans import make_scan
+    from data_gen.shared import corpus_dir
     from surfwbn.io import bundled_mesh_path, load_surface
     from surfwbn.pointcloud import make_point_surface
     from surfwbn.sampler import sample_surface
@@ -74,6 +109,9 @@ def main() -> int:
     parser.add_argument("--meshes", type=Path, default=_common.shared_meshes_dir())
     parser.add_argument("-n", type=int, default=2000)
     parser.add_argument("--points", type=int, default=40000)
+    parser.add_argument("--density", choices=("step", "subsample"), default="step")
+    parser.add_argument("--corpus", action="append", default=[], help="a corpus mesh to add (repeatable)")
+    parser.add_argument("--uneven-only", action="store_true")
     parser.add_argument("--out", type=Path, default=_common.RESULTS / "bench_pointcloud.json")
     args = parser.parse_args()
     info = _common.machine()
@@ -85,11 +123,11 @@ def main() -> int:
     bunny = _common.find_mesh(args.meshes, "stanford-bunny.obj")
     if bunny is not None:
         meshes["bunny"] = load_surface(bunny)
-    cases = [(name, "10x denser half", args.points, {"density_ratio": 10.0}) for name in meshes]
-    if "bunny" in meshes:
-        # four times the points: the sparse half resolves the rims of the bunny's holes
-        cases.append(("bunny", "10x denser half", 4 * args.points, {"density_ratio": 10.0}))
-        cases.append(("bunny", "noise 0.5 %", args.points, {"noise": 0.005}))
+    for name in args.corpus:
+        path = _common.find_mesh(corpus_dir(), name)
+        if path is not None:
+            meshes[Path(name).stem] = load_surface(path)
+    cases = _cases(meshes, args.points, args.density, args.uneven_only)
     rows = []
     mesh_quality = {}
     for name, kind, points, options in cases:
@@ -106,7 +144,7 @@ def main() -> int:
         result = sample_surface(cloud, args.n, seed=0)
         seconds = time.perf_counter() - start
         row = dict(mesh=name, scan=kind, n=args.n, points=points, neighbours=cloud.neighbours)
-        row.update(holes=cloud.holes.holes)
+        row.update(holes=cloud.holes.holes, sparse_share=_sparse_share(cloud, surface))
         row.update(cloud=_quality(result.points, surface), mesh_mode=mesh_quality[name])
         row.update(read_seconds=read_seconds, sample_seconds=seconds, iterations=result.iterations)
         if options.get("noise"):
@@ -117,9 +155,9 @@ def main() -> int:
             )
         rows.append(row)
     lines = [
-        "| mesh | scan | points | holes | cloud cap cv (inner) | mesh cap cv (inner) "
+        "| mesh | scan | points | holes | sparse half's area | cloud cap cv (inner) | mesh cap cv (inner) "
         "| dist / d_hex mean, p99 | cloud δmin / δavg | read s | sample s |",
-        "|" + "---|" * 10,
+        "|" + "---|" * 11,
     ]
     for row in rows:
         c, m = row["cloud"], row["mesh_mode"]
@@ -128,6 +166,7 @@ def main() -> int:
             extra = f" ({c['distance_raw_mean'] / row['scan_distance_mean']:.2f} × the scan's)"
         lines.append(
             f"| {row['mesh']} | {row['scan']} | {row['points']} | {row['holes']} | "
+            f"{row['sparse_share']:.3f} | "
             f"{c['capacity_cv']:.3f} ({c['capacity_cv_inner']:.3f}) | "
             f"{m['capacity_cv']:.3f} ({m['capacity_cv_inner']:.3f}) | "
             f"{c['distance_mean']:.3f}, {c['distance_p99']:.3f}{extra} | "

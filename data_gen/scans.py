@@ -5,7 +5,10 @@ imperfect:
 
 - **density**: points are drawn by area, ``density_ratio`` times more densely on one half
   of the mesh (the side of the plane through its area centroid, normal to its longest
-  principal axis, that the axis points to);
+  principal axis, that the axis points to: :func:`dense_faces`); ``density="subsample"``
+  draws a uniform scan and keeps a random ``1 / density_ratio`` of the sparse half's points
+  (the same law, drawn the way a user thins a scan), ``density="gradient"`` lets the
+  density grow smoothly, exponentially along that axis, from 1 to ``density_ratio``;
 - **holes**: ``holes`` discs of radius ``hole_radius`` (relative to the bounding-box
   diagonal) around random surface points are left empty;
 - **noise**: every surface point is moved by isotropic Gaussian noise whose standard
@@ -13,6 +16,10 @@ imperfect:
   surface has that RMS);
 - **outliers**: a fraction ``outliers`` of the points is spread uniformly over the
   bounding box grown by 10 % on each side.
+
+:func:`make_range_scan` scans the way a range scanner does instead: a regular grid of rays
+from each of several views, the first surface each ray meets (none at grazing angles), the
+views registered with a small rigid error and merged, so the grids overlap.
 
 The scan is written as a binary PLY with ``x y z`` (double), an ``outlier`` flag (uchar)
 and, with ``normals=True``, the true normals of the faces the points came from
@@ -23,6 +30,7 @@ Example::
 
     python -m data_gen.scans bunny.obj -n 40000 --noise 0.005 --outliers 0.01 \\
         --density-ratio 10 --holes 2 -o scan.ply --seed 0
+    python -m data_gen.scans bunny.obj --views 8 --pitch 0.005 --misregistration 0.001 -o range.ply
 """
 
 from __future__ import annotations
@@ -35,7 +43,18 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Scan", "make_scan", "write_scan", "write_mesh", "read_scan", "truth_path", "noise_level", "main"]
+__all__ = [
+    "Scan",
+    "make_scan",
+    "make_range_scan",
+    "dense_faces",
+    "write_scan",
+    "write_mesh",
+    "read_scan",
+    "truth_path",
+    "noise_level",
+    "main",
+]
 
 
 @dataclass(frozen=True)
@@ -73,6 +92,61 @@ def _fraction(value: float, name: str, upper: float = 1.0) -> float:
     return value
 
 
+_DENSITIES = ("step", "subsample", "gradient")
+
+
+def _density_axis(corners: np.ndarray, double_area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    # each face's position along the mesh's longest principal axis through its area centroid
+    # (the axis pointing to its largest component's positive side), and the axis
+    centroids = corners.mean(axis=1)
+    weights = double_area / double_area.sum()
+    centre = weights @ centroids
+    covariance = ((centroids - centre) * weights[:, None]).T @ (centroids - centre)
+    axis = np.linalg.eigh(covariance)[1][:, -1]
+    axis *= np.sign(axis[np.argmax(np.abs(axis))])
+    return (centroids - centre) @ axis, axis
+
+
+def dense_faces(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The faces of the dense half of an uneven scan: beyond the area centroid along the
+    longest principal axis.
+
+    Parameters
+    ----------
+    vertices : (n_v, 3) float array
+    faces : (n_f, 3) int array
+
+    Returns
+    -------
+    (n_f,) bool array
+        The faces :func:`make_scan` draws ``density_ratio`` times more densely; a surface
+        point lies on the dense half when its face does.
+    """
+    corners = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]
+    double_area = np.linalg.norm(
+        np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1
+    )
+    return _density_axis(corners, double_area)[0] > 0
+
+
+def _face_weights(
+    corners: np.ndarray, double_area: np.ndarray, density_ratio: float, density: str
+) -> tuple[np.ndarray, np.ndarray | None]:
+    # the probability of drawing each face, and for a subsample the faces whose points are
+    # all kept (None otherwise)
+    along, _ = _density_axis(corners, double_area)
+    dense = along > 0
+    if density == "gradient":
+        span = max(float(np.ptp(along)), np.finfo(float).tiny)
+        factor = np.exp(np.log(density_ratio) * (along - along.min()) / span)
+    elif density == "step":
+        factor = np.where(dense, density_ratio, 1.0)
+    else:
+        factor = np.ones(len(along))
+    weight = double_area * factor
+    return weight / weight.sum(), (dense if density == "subsample" else None)
+
+
 def make_scan(
     vertices: np.ndarray,
     faces: np.ndarray,
@@ -81,6 +155,7 @@ def make_scan(
     noise: float = 0.0,
     outliers: float = 0.0,
     density_ratio: float = 1.0,
+    density: str = "step",
     holes: int = 0,
     hole_radius: float = 0.05,
     seed: int | np.random.Generator | None = None,
@@ -100,6 +175,12 @@ def make_scan(
         Fraction of the points that are outliers, in [0, 1).
     density_ratio : float
         Density on the dense half over that on the other half (>= 1; 1: uniform).
+    density : {"step", "subsample", "gradient"}
+        How the density varies (:func:`dense_faces` gives the dense half): a step between
+        the halves, drawn by area; the same step made by drawing uniformly and keeping a
+        random ``1 / density_ratio`` of the sparse half's points; or a smooth ramp, the
+        density growing exponentially along the axis from 1 at one end of the mesh to
+        ``density_ratio`` at the other.
     holes : int
         Number of holes.
     hole_radius : float
@@ -129,6 +210,8 @@ def make_scan(
         raise ValueError(f"density_ratio must be at least 1, got {density_ratio!r}")
     if isinstance(holes, bool) or not isinstance(holes, (int, np.integer)) or holes < 0:
         raise ValueError(f"holes must be a non-negative integer, got {holes!r}")
+    if density not in _DENSITIES:
+        raise ValueError(f"density must be one of {', '.join(_DENSITIES)}, got {density!r}")
     corners = vertices[faces]
     cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
     double_area = np.linalg.norm(cross, axis=1)
@@ -137,16 +220,7 @@ def make_scan(
     face_normals = cross / np.maximum(double_area, np.finfo(float).tiny)[:, None]
     low, high = vertices.min(axis=0), vertices.max(axis=0)
     diagonal = float(np.linalg.norm(high - low))
-    # the dense half: beyond the area centroid along the longest principal axis
-    centroids = corners.mean(axis=1)
-    weights = double_area / double_area.sum()
-    centre = weights @ centroids
-    covariance = ((centroids - centre) * weights[:, None]).T @ (centroids - centre)
-    axis = np.linalg.eigh(covariance)[1][:, -1]
-    axis *= np.sign(axis[np.argmax(np.abs(axis))])
-    dense = (centroids - centre) @ axis > 0
-    face_weight = double_area * np.where(dense, density_ratio, 1.0)
-    face_weight /= face_weight.sum()
+    face_weight, keep_sparse = _face_weights(corners, double_area, density_ratio, density)
 
     def draw(count: int) -> tuple[np.ndarray, np.ndarray]:
         face = rng.choice(len(faces), size=count, p=face_weight)
@@ -166,6 +240,10 @@ def make_scan(
             gap = np.linalg.norm(points[:, None, :] - hole_centres[None], axis=2).min(axis=1)
             keep = gap > hole_radius * diagonal
             points, face = points[keep], face[keep]
+        if keep_sparse is not None:
+            # thinned after the draw, by draws of their own: a random subsample
+            keep = keep_sparse[face] | (rng.random(len(face)) < 1.0 / density_ratio)
+            points, face = points[keep], face[keep]
         kept_points.append(points)
         kept_faces.append(face)
         have += len(points)
@@ -181,6 +259,7 @@ def make_scan(
         noise=noise,
         outliers=outliers,
         density_ratio=float(density_ratio),
+        density=density,
         holes=int(holes),
         hole_radius=hole_radius,
         seed=seed if isinstance(seed, (int, np.integer)) else None,
@@ -190,6 +269,172 @@ def make_scan(
         normals=np.vstack([face_normals[surface_faces], outlier_normals]),
         outlier=np.concatenate([np.zeros(n_in, dtype=bool), np.ones(n_out, dtype=bool)]),
         face_index=np.concatenate([surface_faces, np.full(n_out, -1)]),
+        diagonal=diagonal,
+        settings=settings,
+    )
+
+
+def _view_directions(views: int) -> np.ndarray:
+    # ``views`` directions spread evenly over the sphere (a Fibonacci spiral); (views, 3)
+    k = np.arange(views) + 0.5
+    z = 1.0 - 2.0 * k / views
+    theta = np.pi * (1.0 + np.sqrt(5.0)) * k
+    r = np.sqrt(1.0 - z**2)
+    return np.column_stack([r * np.cos(theta), r * np.sin(theta), z])
+
+
+def _range_image(
+    corners: np.ndarray, direction: np.ndarray, pitch: float, phase: np.ndarray, max_angle: float
+) -> tuple[np.ndarray, np.ndarray]:
+    # one orthographic range image looking along ``direction``: the first face each ray of a
+    # grid of pitch ``pitch`` (shifted by ``phase`` pitches) meets, unless it meets it more
+    # obliquely than ``max_angle``; the hit points and their faces
+    helper = np.eye(3)[np.argmin(np.abs(direction))]
+    e1 = np.cross(direction, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(direction, e1)
+    uv = np.stack([corners @ e1, corners @ e2], axis=-1) / pitch - phase  # (f, 3, 2) in pitches
+    depth = corners @ direction
+    low = np.ceil(uv.min(axis=1) - 0.5).astype(np.int64)
+    high = np.floor(uv.max(axis=1) - 0.5).astype(np.int64)
+    size = np.maximum(high - low + 1, 0)
+    count = size[:, 0] * size[:, 1]
+    face = np.repeat(np.arange(len(corners)), count)
+    local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    pixel = low[face] + np.column_stack([local % size[face, 0], local // size[face, 0]])
+    # barycentric coordinates of the pixel centres in the projected faces
+    a, b, c = uv[face, 0], uv[face, 1], uv[face, 2]
+    x = pixel + 0.5 - a
+    e, g = b - a, c - a
+    det = e[:, 0] * g[:, 1] - e[:, 1] * g[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (x[:, 0] * g[:, 1] - x[:, 1] * g[:, 0]) / det
+        t = (e[:, 0] * x[:, 1] - e[:, 1] * x[:, 0]) / det
+    inside = (det != 0) & (s >= 0) & (t >= 0) & (s + t <= 1)
+    face, pixel, s, t = face[inside], pixel[inside], s[inside], t[inside]
+    z = depth[face, 0] + s * (depth[face, 1] - depth[face, 0]) + t * (depth[face, 2] - depth[face, 0])
+    # the nearest hit per pixel
+    order = np.lexsort((z, pixel[:, 1], pixel[:, 0]))
+    pixel, face, s, t = pixel[order], face[order], s[order], t[order]
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = np.any(pixel[1:] != pixel[:-1], axis=1)
+    face, s, t = face[first], s[first], t[first]
+    c = corners[face]
+    points = c[:, 0] + s[:, None] * (c[:, 1] - c[:, 0]) + t[:, None] * (c[:, 2] - c[:, 0])
+    normal = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+    cosine = np.abs(normal @ direction) / np.maximum(np.linalg.norm(normal, axis=1), np.finfo(float).tiny)
+    seen = cosine >= np.cos(max_angle)
+    return points[seen], face[seen]
+
+
+def _small_rotation(rng: np.random.Generator, angle: float) -> np.ndarray:
+    # a rotation by ``angle`` radians about a random axis (Rodrigues)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * (k @ k)
+
+
+def make_range_scan(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    *,
+    views: int = 6,
+    pitch: float = 0.01,
+    max_angle: float = 75.0,
+    misregistration: float = 0.0,
+    noise: float = 0.0,
+    seed: int | np.random.Generator | None = None,
+) -> Scan:
+    """Scan a mesh the way a range scanner does: grids of rays from several views, merged.
+
+    Each view is an orthographic range image along one of ``views`` directions spread over
+    the sphere: a square grid of rays ``pitch`` apart (its phase random), each keeping the
+    first surface it meets unless it meets it more than ``max_angle`` degrees from head-on
+    (a scanner loses grazing returns). The points of a view lie in rows, stretched where
+    the surface slants; where views overlap, their grids interleave. Each view is moved by
+    a small rigid registration error, a rotation by ``misregistration`` radians about the
+    mesh's centre and a shift of ``misregistration`` diagonals, before they are merged.
+
+    Parameters
+    ----------
+    vertices : (n_v, 3) float array
+    faces : (n_f, 3) int array
+    views : int
+        Number of views (>= 1).
+    pitch : float
+        Spacing of the rays, relative to the bounding-box diagonal, in (0, 1).
+    max_angle : float
+        Most oblique return kept, in degrees, in (0, 90].
+    misregistration : float
+        Size of each view's registration error, in [0, 1).
+    noise : float
+        Standard deviation of the Gaussian noise per axis, relative to the diagonal.
+    seed : None, int or numpy.random.Generator
+
+    Returns
+    -------
+    Scan
+        Its points view after view, no outliers; ``face_index`` is the face each ray met.
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> box = trimesh.creation.box()
+    >>> scan = make_range_scan(box.vertices, box.faces, views=6, pitch=0.02, seed=0)
+    >>> bool(np.abs(np.abs(scan.points).max(axis=1) - 0.5).max() < 1e-12)  # on the box
+    True
+    """
+    rng = np.random.default_rng(seed)
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    if isinstance(views, bool) or not isinstance(views, (int, np.integer)) or views < 1:
+        raise ValueError(f"views must be a positive integer, got {views!r}")
+    pitch = float(pitch)
+    if not (np.isfinite(pitch) and 0 < pitch < 1):
+        raise ValueError(f"pitch must lie in (0, 1), got {pitch!r}")
+    if not (np.isfinite(max_angle) and 0 < max_angle <= 90):
+        raise ValueError(f"max_angle must lie in (0, 90] degrees, got {max_angle!r}")
+    misregistration = _fraction(misregistration, "misregistration")
+    noise = _fraction(noise, "noise")
+    corners = vertices[faces]
+    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    double_area = np.linalg.norm(cross, axis=1)
+    if double_area.sum() <= 0:
+        raise ValueError("the mesh has zero area")
+    face_normals = cross / np.maximum(double_area, np.finfo(float).tiny)[:, None]
+    diagonal = float(np.linalg.norm(np.ptp(vertices, axis=0)))
+    centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+    all_points, all_normals, all_faces = [], [], []
+    for direction in _view_directions(int(views)):
+        points, face = _range_image(
+            corners, direction, pitch * diagonal, rng.random(2), np.radians(float(max_angle))
+        )
+        normals = face_normals[face]
+        if misregistration:
+            rotation = _small_rotation(rng, misregistration)
+            shift = rng.normal(size=3)
+            shift *= misregistration * diagonal / np.linalg.norm(shift)
+            points = (points - centre) @ rotation.T + centre + shift
+            normals = normals @ rotation.T
+        all_points.append(points)
+        all_normals.append(normals)
+        all_faces.append(face)
+    points = np.concatenate(all_points)
+    points = points + rng.normal(scale=noise * diagonal, size=points.shape)
+    settings = dict(
+        views=int(views),
+        pitch=pitch,
+        max_angle=float(max_angle),
+        misregistration=misregistration,
+        noise=noise,
+        seed=seed if isinstance(seed, (int, np.integer)) else None,
+    )
+    return Scan(
+        points=points,
+        normals=np.concatenate(all_normals),
+        outlier=np.zeros(len(points), dtype=bool),
+        face_index=np.concatenate(all_faces),
         diagonal=diagonal,
         settings=settings,
     )
@@ -298,12 +543,23 @@ def main(argv: list[str] | None = None) -> int:
         description="Write a noisy, uneven scan of a mesh and its ground truth.",
     )
     parser.add_argument("mesh", type=Path, help="triangle mesh (OBJ, PLY, STL, OFF, GLB)")
-    parser.add_argument(
-        "-n", "--count", type=int, required=True, help="points in the scan, outliers included"
-    )
+    parser.add_argument("-n", "--count", type=int, default=0, help="points in the scan, outliers included")
     parser.add_argument("--noise", type=float, default=0.0, help="Gaussian noise per axis / bbox diagonal")
     parser.add_argument("--outliers", type=float, default=0.0, help="fraction of outliers (default 0)")
     parser.add_argument("--density-ratio", type=float, default=1.0, help="dense half over sparse half")
+    parser.add_argument(
+        "--density", choices=_DENSITIES, default="step", help="how the density varies (default step)"
+    )
+    parser.add_argument(
+        "--views",
+        type=int,
+        default=0,
+        help="range-scan the mesh from this many views instead (default 0: off)",
+    )
+    parser.add_argument("--pitch", type=float, default=0.01, help="range scans: ray spacing / bbox diagonal")
+    parser.add_argument(
+        "--misregistration", type=float, default=0.0, help="range scans: each view's rigid error (default 0)"
+    )
     parser.add_argument("--holes", type=int, default=0, help="number of holes (default 0)")
     parser.add_argument("--hole-radius", type=float, default=0.05, help="hole radius / bbox diagonal")
     parser.add_argument("--normals", action="store_true", help="also write the true normals")
@@ -313,23 +569,37 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from surfwbn.io import load_surface
 
+        if not args.views and args.count <= 0:
+            raise ValueError(f"-n/--count must be a positive integer, got {args.count}")
         if args.output.suffix.lower() != ".ply":
             raise ValueError(f"the scan is written as PLY: {args.output} must end in .ply")
         if not (args.output.parent if str(args.output.parent) else Path(".")).is_dir():
             raise FileNotFoundError(f"output folder does not exist: {args.output.parent}")
         surface = load_surface(args.mesh)
         vertices, faces = surface.vertices, surface.faces
-        scan = make_scan(
-            vertices,
-            faces,
-            args.count,
-            noise=args.noise,
-            outliers=args.outliers,
-            density_ratio=args.density_ratio,
-            holes=args.holes,
-            hole_radius=args.hole_radius,
-            seed=args.seed,
-        )
+        if args.views:
+            scan = make_range_scan(
+                vertices,
+                faces,
+                views=args.views,
+                pitch=args.pitch,
+                misregistration=args.misregistration,
+                noise=args.noise,
+                seed=args.seed,
+            )
+        else:
+            scan = make_scan(
+                vertices,
+                faces,
+                args.count,
+                noise=args.noise,
+                outliers=args.outliers,
+                density_ratio=args.density_ratio,
+                density=args.density,
+                holes=args.holes,
+                hole_radius=args.hole_radius,
+                seed=args.seed,
+            )
         truth = write_mesh(truth_path(args.output), vertices, faces)
         write_scan(args.output, scan, normals=args.normals)
     except (ValueError, OSError) as error:

@@ -234,7 +234,7 @@ def test_duplicates_are_merged():
     [
         (np.zeros((0, 3)), None, "has no points"),
         (np.array([[0.0, 0, np.nan]] * 3 + [[1.0, 2, 3]] * 20), None, "NaN or infinite"),
-        (np.outer(np.arange(50.0), [1, 2, 3]), None, "collinear"),
+        (np.outer(np.arange(50.0), [1, 2, 3]), None, "all 50 distinct points are collinear"),
         (np.tile([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]], (10, 1)), None, r"3 distinct points \(27 duplicates"),
         (np.random.default_rng(0).normal(size=(50, 3)), np.zeros((50, 3)), "50 normals are zero"),
         (np.random.default_rng(0).normal(size=(50, 3)), np.ones((49, 3)), "normals must have shape"),
@@ -243,6 +243,175 @@ def test_duplicates_are_merged():
 def test_bad_clouds_raise_one_line(points, normals, message):
     with pytest.raises(ValueError, match=message):
         make_point_surface(points, normals)
+
+
+def _scan_of(kind, surface, n=12000):
+    # the patterns users bring: a density step drawn by area or as a random subsample, a
+    # smooth gradient, a noisy step with outliers, registered overlapping range scans
+    from data_gen.scans import make_range_scan, make_scan
+
+    v, f = surface.vertices, surface.faces
+    if kind == "range":
+        return make_range_scan(v, f, views=8, pitch=0.015, misregistration=0.001, seed=2)
+    options = {"noisy": dict(noise=0.002, outliers=0.01)}.get(kind, dict(density=kind))
+    return make_scan(v, f, n, density_ratio=10.0, seed=2, **options)
+
+
+def _halves(cloud, surface, dense):
+    # the area of the cells' pieces on each half, by the face of the nearest piece of a fine
+    # exact partition of the mesh, over that half's true area: where the area lies, whichever
+    # point carries it (a dense point's cell at the step reaches into the sparse half)
+    from surfwbn.surface import refine
+
+    pieces = voronoi_pieces(
+        cloud.points, cloud.normals, cloud.tree, noise=cloud.noise_ratio, holes=cloud.holes
+    )
+    fine = refine(surface, np.sqrt(surface.area / 200000))
+    on_dense = dense[fine.parent_face[cKDTree(fine.centroids).query(pieces.centroids)[1]]]
+    truth = surface.face_areas[dense].sum()
+    return pieces.areas[on_dense].sum() / truth, pieces.areas[~on_dense].sum() / (surface.area - truth)
+
+
+@pytest.fixture(scope="module")
+def small_sphere():
+    from data_gen.meshes import sphere
+    from surfwbn.surface import make_surface
+
+    return make_surface(*sphere(1.0, 4))
+
+
+@pytest.mark.parametrize(
+    ("mesh", "kind"),
+    [
+        pytest.param("spot", "step", marks=pytest.mark.slow),  # the subsample's law
+        ("spot", "subsample"),
+        ("spot", "gradient"),
+        ("spot", "noisy"),
+        ("spot", "range"),
+        ("sphere", "subsample"),
+        ("sphere", "range"),
+    ],
+)
+def test_uneven_and_range_scans_of_closed_meshes_have_no_holes_and_their_area(mesh, kind, spot, small_sphere):
+    from data_gen.scans import dense_faces
+
+    surface = spot if mesh == "spot" else small_sphere
+    scan = _scan_of(kind, surface)
+    cloud = make_point_surface(scan.points, scan.normals)
+    assert cloud.holes.holes == 0 and cloud.holes.size == 0
+    dense, sparse = _halves(cloud, surface, dense_faces(surface.vertices, surface.faces))
+    assert dense == pytest.approx(1.0, abs=0.05) and sparse == pytest.approx(1.0, abs=0.05), (dense, sparse)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_a_hole_four_spacings_wide_in_the_sparse_half_of_a_step_is_found(small_sphere, seed):
+    # ten times sparser on one half, the points a random subsample; a hole of four of the
+    # sparse half's spacings, as far from the dense half as it gets
+    from data_gen.scans import dense_faces, make_scan
+
+    surface = small_sphere
+    scan = make_scan(surface.vertices, surface.faces, 20000, density_ratio=10, density="subsample", seed=seed)
+    sparse = ~dense_faces(surface.vertices, surface.faces)[scan.face_index]
+    spacing = np.sqrt(0.5 * surface.area / sparse.sum())
+    centre = scan.points[sparse][np.argmax(cKDTree(scan.points[~sparse]).query(scan.points[sparse])[0])]
+    keep = np.linalg.norm(scan.points - centre, axis=1) > 4 * spacing
+    points, normals = scan.points[keep], scan.normals[keep]
+    holes = find_holes(points, normals, cKDTree(points))
+    assert holes.holes == 1
+    assert (np.linalg.norm(holes.centres - centre, axis=1) < 4 * spacing).all()
+
+
+def test_range_scans_that_miss_parts_have_holes_there_and_only_there(small_sphere):
+    # three views keeping returns up to 60 degrees from head-on leave parts of a sphere
+    # unseen; their rows are stretched up to twice the pitch where the sphere slants
+    from data_gen.scans import _view_directions, make_range_scan
+
+    scan = make_range_scan(
+        small_sphere.vertices, small_sphere.faces, views=3, pitch=0.008, max_angle=60, seed=0
+    )
+    cloud = make_point_surface(scan.points, scan.normals)
+    assert cloud.holes.holes >= 1
+    # every disk outside what the views saw: beyond 60 degrees from each view's head-on point
+    centre = cloud.holes.centres / np.linalg.norm(cloud.holes.centres, axis=1, keepdims=True)
+    seen_at = np.degrees(np.arccos(np.clip(centre @ -_view_directions(3).T, -1, 1))).min(axis=1)
+    assert seen_at.min() > 60
+
+
+def _cylinder(grid):
+    rng = np.random.default_rng(3)
+    if grid:
+        a, h = np.meshgrid(np.linspace(0, 2 * np.pi, 120, endpoint=False), np.linspace(0, 2, 40))
+        a, h = a.ravel(), h.ravel()
+    else:
+        a, h = rng.uniform(0, 2 * np.pi, 5000), rng.uniform(0, 2, 5000)
+    points = np.column_stack([np.cos(a), np.sin(a), h])
+    return points, np.column_stack([points[:, :2], np.zeros(len(points))])
+
+
+def _plane(grid):
+    rng = np.random.default_rng(4)
+    if grid:
+        flat = np.stack(np.meshgrid(np.arange(60.0), np.arange(60.0)), -1).reshape(-1, 2) / 60
+    else:
+        flat = rng.uniform(size=(4000, 2))
+    rotation = _rotation(8)
+    points = np.column_stack([flat, np.zeros(len(flat))]) @ rotation.T
+    return points, np.tile(rotation[:, 2], (len(points), 1))
+
+
+@pytest.mark.parametrize(
+    "shape", ["random plane", "grid plane", "random cylinder", "grid cylinder", "cospherical grid"]
+)
+def test_normals_of_degenerate_clouds_are_estimated_and_consistent(shape):
+    # co-planar and co-circular points fail open3d's triangulation-based orientation
+    # (a Qhull precision error); the spanning tree over the k-NN graph still orients them
+    if shape.endswith("plane"):
+        points, truth = _plane(shape.startswith("grid"))
+    elif shape.endswith("cylinder"):
+        points, truth = _cylinder(shape.startswith("grid"))
+    else:
+        theta, phi = np.meshgrid(
+            np.linspace(0.2, np.pi - 0.2, 40), np.linspace(0, 2 * np.pi, 80, endpoint=False)
+        )
+        points = np.column_stack(
+            [
+                np.sin(theta.ravel()) * np.cos(phi.ravel()),
+                np.sin(theta.ravel()) * np.sin(phi.ravel()),
+                np.cos(theta.ravel()),
+            ]
+        )
+        truth = points
+    cloud = make_point_surface(points)
+    agreement = np.einsum("ij,ij->i", cloud.normals, truth[cloud.source_index])
+    if shape.endswith("plane"):
+        agreement *= np.sign(agreement[0])  # a plane has no outside
+    assert agreement.min() > 0.99
+
+
+@pytest.mark.parametrize("grid", [False, True])
+def test_orient_normals_undoes_random_flips(grid):
+    from surfwbn.pointcloud import orient_normals
+
+    points, truth = _cylinder(grid)
+    flips = np.where(np.random.default_rng(5).random(len(points)) < 0.5, -1.0, 1.0)[:, None]
+    oriented = orient_normals(points, flips * truth)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", oriented, truth), 1.0, atol=1e-12)
+    # two separate parts: each oriented on its own
+    two = np.vstack([points, points + [5.0, 0, 0]])
+    normals = orient_normals(two, np.vstack([flips * truth, -flips * truth]))
+    np.testing.assert_allclose(np.einsum("ij,ij->i", normals, np.vstack([truth, truth])), 1.0, atol=1e-12)
+
+
+def test_a_failing_open3d_orientation_falls_back_to_the_spanning_tree(monkeypatch):
+    import open3d as o3d
+
+    def fail(self, k):
+        raise RuntimeError("QH6239 Qhull precision error: initial Delaunay input sites are cocircular")
+
+    monkeypatch.setattr(o3d.geometry.PointCloud, "orient_normals_consistent_tangent_plane", fail)
+    points = _sphere_points(3000, 15)
+    cloud = make_point_surface(points)
+    assert np.einsum("ij,ij->i", cloud.normals, cloud.points).min() > 0.99
 
 
 def test_no_normals_without_open3d(monkeypatch):
@@ -308,6 +477,22 @@ def _away_from_border(surface, points, distance):
     along = np.linspace(0, 1, 10)[:, None, None]
     border = (ends[None, :, 0] * (1 - along) + ends[None, :, 1] * along).reshape(-1, 3)
     return cKDTree(border).query(points)[0] > distance
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_bunny_s_wide_base_holes_are_found_on_its_uneven_scan_and_nothing_else(bunny, seed):
+    # 40,000 points, ten times sparser on the half its base holes lie on, normals estimated:
+    # the two widest (about three scan spacings in radius) are found, and every disk lies at
+    # a real hole
+    from data_gen.scans import make_scan
+
+    scan = make_scan(bunny.vertices, bunny.faces, 40000, seed=seed, density_ratio=10.0)
+    cloud = make_point_surface(scan.points)
+    assert cloud.holes.holes >= 2
+    sparse_spacing = np.sqrt(bunny.area / len(scan.points) * 5.5)
+    # each disk within its radius and a few spacings of the mesh's border
+    assert not _away_from_border(bunny, cloud.holes.centres, cloud.holes.radii + 3 * sparse_spacing).any()
 
 
 @pytest.mark.slow

@@ -13,12 +13,14 @@ where flat) fitted to the nearby points and normals, onto which points are proje
 - :mod:`.areas`: the tangent-plane Voronoi cells (:func:`voronoi_pieces`) and the scan's
   holes (:func:`find_holes`);
 - :mod:`.clean`: duplicates, outliers and the noise ratio;
+- :mod:`.orient`: :func:`orient_normals`, consistent orientation without a triangulation;
 - :mod:`.mls`: :func:`mls_project`.
 """
 
 from .areas import HoleDisks, VoronoiPieces, find_holes, voronoi_pieces
 from .clean import first_copies, noise_ratio, outlier_mask
 from .mls import MLSProjection, mls_project
+from .orient import orient_normals
 from .surface import MIN_POINTS, PointSurface, estimate_normals, make_point_surface
 
 __all__ = [
@@ -28,6 +30,7 @@ __all__ = [
     "outlier_mask",
     "noise_ratio",
     "estimate_normals",
+    "orient_normals",
     "voronoi_pieces",
     "VoronoiPieces",
     "find_holes",

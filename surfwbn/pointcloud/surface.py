@@ -12,9 +12,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._progress import stage
 from .._validate import points_array
 from .areas import HoleDisks, find_holes, voronoi_pieces
 from .clean import _CLEAN_RATIO, _NOISY_RATIO, first_copies, noise_ratio, outlier_mask
+from .orient import orient_normals
 
 __all__ = ["PointSurface", "make_point_surface", "estimate_normals", "MIN_POINTS"]
 
@@ -87,8 +89,11 @@ def estimate_normals(points: np.ndarray, *, neighbours: int = 30) -> np.ndarray:
 
     Open3D fits a plane to each point's ``neighbours`` nearest points (PCA) and propagates
     one orientation over a minimum spanning tree of the tangent planes
-    (``orient_normals_consistent_tangent_plane``, after Hoppe et al. 1992); the whole set
-    is then flipped if needed so that normals point away from the centroid on average.
+    (``orient_normals_consistent_tangent_plane``, after Hoppe et al. 1992); where that
+    fails (its triangulation does on co-planar or co-circular points),
+    :func:`~surfwbn.pointcloud.orient_normals` propagates it over the k-NN graph instead.
+    The whole set is then flipped if needed so that normals point away from the centroid
+    on average.
 
     Parameters
     ----------
@@ -115,13 +120,22 @@ def estimate_normals(points: np.ndarray, *, neighbours: int = 30) -> np.ndarray:
     k = int(min(neighbours, len(points) - 1))
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(knn=k))
-    cloud.orient_normals_consistent_tangent_plane(k)
-    normals = np.asarray(cloud.normals, dtype=np.float64)
-    length = np.linalg.norm(normals, axis=1)
+    unoriented = np.array(cloud.normals, dtype=np.float64)
+    try:
+        cloud.orient_normals_consistent_tangent_plane(k)
+        normals = np.asarray(cloud.normals, dtype=np.float64)
+    except RuntimeError:
+        # its triangulation fails on co-planar or co-circular points (Qhull precision
+        # errors): the spanning tree over the k-NN graph needs none
+        normals = None
+    length = np.linalg.norm(unoriented if normals is None else normals, axis=1)
     bad = ~np.isfinite(length) | (length < 0.5)
     if bad.any():
         raise ValueError(f"normals could not be estimated at {int(bad.sum())} of {len(points)} points")
-    normals /= length[:, None]
+    if normals is None:
+        normals = orient_normals(points, unoriented / length[:, None], neighbours=k)
+    else:
+        normals /= length[:, None]
     if np.einsum("ij,ij->", normals, points - points.mean(axis=0)) < 0:
         normals = -normals
     return normals
@@ -194,7 +208,7 @@ def make_point_surface(
         )
     spread = np.linalg.svd(distinct - distinct.mean(axis=0), compute_uv=False)
     if spread[1] <= 1e-9 * spread[0]:
-        raise ValueError("all points are collinear: no surface to sample")
+        raise ValueError(f"all {len(distinct)} distinct points are collinear: no surface to sample")
     outliers = outlier_mask(distinct) if remove_outliers else np.zeros(len(distinct), dtype=bool)
     first, distinct = first[~outliers], distinct[~outliers]
     tree = cKDTree(distinct)
@@ -203,7 +217,8 @@ def make_point_surface(
     neighbours = auto_neighbours if neighbours is None else int(neighbours)
     normal_neighbours = auto_normal_neighbours if normal_neighbours is None else int(normal_neighbours)
     if normals is None:
-        unit = estimate_normals(distinct, neighbours=normal_neighbours)
+        with stage("normals"):
+            unit = estimate_normals(distinct, neighbours=normal_neighbours)
         estimated = True
     else:
         given = np.asarray(normals, dtype=np.float64)
@@ -216,8 +231,9 @@ def make_point_surface(
             raise ValueError(f"{int(bad.sum())} normals are zero, NaN or infinite")
         unit = given / length[:, None]
         estimated = False
-    holes = find_holes(distinct, unit, tree, noise=ratio)
-    pieces = voronoi_pieces(distinct, unit, tree, noise=ratio, holes=holes)
+    with stage("area elements"):
+        holes = find_holes(distinct, unit, tree, noise=ratio)
+        pieces = voronoi_pieces(distinct, unit, tree, noise=ratio, holes=holes)
     area_elements = np.bincount(pieces.owner, weights=pieces.areas, minlength=len(distinct))
     return PointSurface(
         points=distinct,
