@@ -10,6 +10,8 @@ Shapes (all lengths in the file's units; every generator is a plain function ret
 - ``folded-sheet``: two parallel squares a small gap apart, joined along one edge by a
   half cylinder: close in space, far apart along the surface;
 - ``thin-shell``: a closed thin slab (a box much thinner than it is wide);
+- ``touching-boxes``: separate boxes on a slab, touching it and each other: creases of
+  separate parts that lie on one another or a hair apart, and short creases;
 - ``ramp-square``: the unit square with a per-vertex ``density`` that ramps linearly in x,
   written as a PLY vertex property (for density-adapted sampling).
 
@@ -42,6 +44,7 @@ __all__ = [
     "bumpy_plane",
     "folded_sheet",
     "thin_shell",
+    "touching_boxes",
     "ramp_square",
     "write_mesh",
     "main",
@@ -197,6 +200,86 @@ def thin_shell(
     return np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
 
 
+# (min corner, extents) of the boxes of ``touching_boxes`` at size 1: a slab; on it two
+# blocks side by side, touching; and small cubes, two of them touching
+_TOUCHING_BOXES = (
+    ((0.0, 0.0, 0.0), (1.0, 0.6, 0.1)),
+    ((0.05, 0.05, 0.1), (0.3, 0.3, 0.2)),
+    ((0.35, 0.05, 0.1), (0.25, 0.3, 0.25)),
+    ((0.1, 0.42, 0.1), (0.08, 0.08, 0.08)),
+    ((0.18, 0.42, 0.1), (0.06, 0.06, 0.06)),
+    ((0.3, 0.42, 0.1), (0.12, 0.12, 0.04)),
+)
+
+
+def _subdivided(vertices: np.ndarray, faces: np.ndarray, max_edge: float) -> tuple[np.ndarray, np.ndarray]:
+    # every face split in four until no edge is longer than ``max_edge`` (a conforming
+    # mesh: each edge split the same way on both its faces)
+    import trimesh
+
+    vertices, faces = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
+    while np.linalg.norm(vertices[faces] - vertices[np.roll(faces, 1, axis=1)], axis=2).max() > max_edge:
+        vertices, faces = trimesh.remesh.subdivide(vertices, faces)
+    return np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
+
+
+def _stepped_block(low: np.ndarray, width: float, depth: float, height: float, step: float):
+    # a block whose top has a step ``step`` high halfway across x: two creases ``step``
+    # apart along y. Vertices of the profile in xz, extruded along y; faces outward
+    half = 0.5 * width
+    profile = np.array(
+        [[0, 0], [width, 0], [width, height], [half, height], [half, height + step], [0, height + step]]
+    )
+    front = np.column_stack([profile[:, 0], np.zeros(6), profile[:, 1]])
+    back = front + [0.0, depth, 0.0]
+    vertices = np.vstack([front, back]) + low
+    caps = [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]]
+    faces = [[a, c, b] for a, b, c in caps] + [[a + 6, b + 6, c + 6] for a, b, c in caps]
+    for k in range(6):
+        a, b = k, (k + 1) % 6
+        faces += [[a, b, b + 6], [a, b + 6, a + 6]]
+    return vertices, np.asarray(faces, dtype=np.int64)[:, ::-1]
+
+
+def touching_boxes(size: float = 1.0, resolution: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Separate closed parts that touch: a slab with blocks, cubes, a stepped block and a disc on it.
+
+    Two blocks touch side by side; the cubes' creases are short (a tenth of ``size`` or
+    less); the stepped block's top has two parallel creases a two-hundredth of ``size``
+    apart; the disc's rims are closed creases. A multi-part CAD model in small, whose
+    feature lines must be sampled without doubling a row.
+
+    Parameters
+    ----------
+    size : float
+        Length of the slab (``0 < size``); the rest scales with it.
+    resolution : int
+        Longest triangle edge is at most ``size / resolution`` (``resolution >= 1``).
+    """
+    import trimesh
+
+    if not size > 0:
+        raise ValueError(f"size must be positive, got {size}")
+    if resolution < 1:
+        raise ValueError(f"resolution must be at least 1, got {resolution}")
+    parts = []
+    for low, extents in _TOUCHING_BOXES:
+        box = trimesh.creation.box(extents=extents)
+        box.apply_translation(np.asarray(low) + 0.5 * np.asarray(extents))
+        parts.append((box.vertices, box.faces))
+    parts.append(_stepped_block(np.array([0.65, 0.05, 0.1]), 0.3, 0.3, 0.15, 0.005))
+    disc = trimesh.creation.cylinder(radius=0.12, height=0.05, sections=48)
+    disc.apply_translation([0.75, 0.48, 0.125])
+    parts.append((disc.vertices, disc.faces))
+    vertices, faces, offset = [], [], 0
+    for v, f in parts:
+        v, f = _subdivided(v, f, 1.0 / resolution)
+        vertices.append(v * size)
+        faces.append(f + offset)
+        offset += len(v)
+    return np.vstack(vertices), np.vstack(faces)
+
+
 def ramp_square(
     resolution: int = 32, low: float = 0.1, high: float = 1.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -306,6 +389,9 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_argument("--size", type=float, default=1.0)
     sub.add_argument("--thickness", type=float, default=0.02)
     sub.add_argument("--resolution", type=int, default=16)
+    sub = shape("touching-boxes", "separate boxes on a slab, touching it and each other")
+    sub.add_argument("--size", type=float, default=1.0)
+    sub.add_argument("--resolution", type=int, default=40)
     sub = shape("ramp-square", "unit square with a per-vertex density ramp in x (PLY property 'density')")
     sub.add_argument("--resolution", type=int, default=32)
     sub.add_argument("--low", type=float, default=0.1)
@@ -323,6 +409,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "bumpy-plane": bumpy_plane,
         "folded-sheet": folded_sheet,
         "thin-shell": thin_shell,
+        "touching-boxes": touching_boxes,
         "ramp-square": ramp_square,
     }
     try:

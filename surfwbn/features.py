@@ -9,8 +9,12 @@ needs.
 The lines are the mesh edges whose faces' normals differ by more than a threshold. Where
 lines meet, end or turn sharply they have corners; the chains of edges between corners
 are branches, and only branches of at least six spacings are kept (short ones are mostly
-the facets of a coarse curved part). Each corner holds one sample, which stays there;
-each branch holds round(L / spacing) - 1 samples of its own, which move along it.
+the facets of a coarse curved part). Lines closer than a spacing share one row: the
+pieces of a branch within a spacing of a longer branch's are dropped (parallel creases,
+the touching edges of two parts), and of what is left, runs shorter than three spacings
+hold no row. Each corner holds one sample, which stays there; each run (still called a
+branch) holds round(L / spacing) - 1 samples of its own, which move along it, L counted
+on to the corners its ends stop short of.
 
 A sample on a line takes the transport update like the others and is then moved to the
 closest point of its branch instead of the closest point of the surface: for squared
@@ -48,6 +52,11 @@ _SIDE_REACH = 1.0
 _SIDE_ANGLE = 35.0
 _FLAT_SHARE = 0.5
 _CORNER_GAP = 0.8
+# in sample spacings: the shortest run of line (of one branch, between its corners or the
+# stretches left to another line) that holds a row, and the distance within which two
+# lines share one row
+_MIN_FRAGMENT = 3.0
+_ROW_GAP = 1.0
 _CORNER_REACH = 0.8
 _PIECE = 0.25
 
@@ -66,8 +75,8 @@ class FeatureLines:
     faces : (k,) int array
         One of those two faces (index into ``Surface.faces``).
     branch : (k,) int array
-        Branch each piece belongs to (a chain of edges between two corners, or a closed
-        loop), numbered from 0.
+        Branch each piece belongs to (a run of touching pieces of a chain of edges
+        between two corners, or a closed loop), numbered from 0.
     corners : (c, 3) float array
         Where lines meet, end or turn by more than 30 degrees; of corners closer than
         0.8 spacings, one.
@@ -83,7 +92,7 @@ class FeatureLines:
         Over each branch's pieces' midpoints.
     branch_lengths : (b,) float array
         Length of each branch, corner to corner (its pieces and the stretches its corners
-        hold).
+        hold; an end that stops short of no corner counts where it is).
     branch_closed : (b,) bool array
         Branches without a corner (closed loops).
     """
@@ -136,12 +145,15 @@ class LineProjection:
         A face the point lies on (an edge of it).
     distance : (n,) float array
         Distance moved by each point.
+    directions : (n, 3) float array or None
+        Unit direction of the line at each point (of its piece).
     """
 
     points: np.ndarray
     normals: np.ndarray
     face_index: np.ndarray
     distance: np.ndarray
+    directions: np.ndarray | None = None
 
 
 def _edge_faces(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -170,7 +182,8 @@ def sharp_lines(surface: Surface, *, angle: float, spacing: float) -> FeatureLin
     spacing : float
         Sample spacing (length unit): branches shorter than six spacings are dropped,
         corners closer than 0.8 spacings merged, the lines within 0.8 spacings of a
-        corner left out, edges cut into pieces of at most a quarter spacing.
+        corner or within a spacing of a longer branch left out, runs of line shorter
+        than three spacings dropped, edges cut into pieces of at most a quarter spacing.
 
     Returns
     -------
@@ -203,8 +216,7 @@ def sharp_lines(surface: Surface, *, angle: float, spacing: float) -> FeatureLin
     if not keep.any():
         return None
     edges, faces, length, branch = edges[keep], faces[keep], length[keep], branch[keep]
-    all_corners = _corner_vertices(edges, vertices)
-    corner_ids = _spread_corners(all_corners, vertices, _CORNER_GAP * spacing)
+    corner_ids = _spread_corners(_corner_vertices(edges, vertices), vertices, _CORNER_GAP * spacing)
     corners = vertices[corner_ids]
     # each edge cut into equal pieces of at most a quarter spacing
     pieces = np.maximum(np.ceil(length / (_PIECE * spacing)).astype(np.int64), 1)
@@ -215,18 +227,23 @@ def sharp_lines(surface: Surface, *, angle: float, spacing: float) -> FeatureLin
     t1 = ((k + 1) / pieces[edge_of])[:, None]
     a, b = vertices[edges[edge_of, 0]], vertices[edges[edge_of, 1]]
     starts, ends = a + t0 * (b - a), a + t1 * (b - a)
+    away = np.ones(len(edge_of), dtype=bool)
     if len(corners):
         away = cKDTree(corners).query(0.5 * (starts + ends))[0] >= _CORNER_REACH * spacing
-        edge_of, starts, ends = edge_of[away], starts[away], ends[away]
+    # lines closer than a spacing to a longer one (parallel creases, the touching edges of
+    # two parts) leave it the row
+    away[away] = _one_row(0.5 * (starts + ends)[away], branch[edge_of][away], spacing)
+    edge_of, starts, ends = edge_of[away], starts[away], ends[away]
     if len(edge_of) == 0:
         return None
+    piece_branch, full_length, closed = _fragments(starts, ends, branch[edge_of], corners, spacing)
+    kept = piece_branch >= 0
+    if not kept.any():
+        return None
+    edge_of, starts, ends, piece_branch = edge_of[kept], starts[kept], ends[kept], piece_branch[kept]
     mean_normal = normals[faces[:, 0]] + normals[faces[:, 1]]
     mean_normal /= np.maximum(np.linalg.norm(mean_normal, axis=1, keepdims=True), 1e-300)
     corner_normals, corner_faces = _vertex_normals(surface, corner_ids)
-    kept_branches, piece_branch = np.unique(branch[edge_of], return_inverse=True)
-    piece_branch = piece_branch.ravel()
-    full_length = np.bincount(branch, weights=length)[kept_branches]
-    closed = ~np.isin(kept_branches, branch[np.isin(edges, all_corners).any(axis=1)])
     midpoints = 0.5 * (starts + ends)
     order = np.argsort(piece_branch, kind="stable")
     branch_pieces = tuple(np.split(order, np.flatnonzero(np.diff(piece_branch[order])) + 1))
@@ -245,6 +262,63 @@ def sharp_lines(surface: Surface, *, angle: float, spacing: float) -> FeatureLin
         branch_lengths=full_length,
         branch_closed=closed,
     )
+
+
+def _one_row(midpoints: np.ndarray, owner: np.ndarray, spacing: float) -> np.ndarray:
+    # (k,) bool: the pieces that hold a row. Branches are taken longest first; a piece
+    # within _ROW_GAP spacings of a piece of another branch already taken is left out
+    gap = _ROW_GAP * spacing
+    pairs = cKDTree(midpoints).query_pairs(gap, output_type="ndarray")
+    pairs = pairs[owner[pairs[:, 0]] != owner[pairs[:, 1]]]
+    keep = np.zeros(len(owner), dtype=bool)
+    if len(pairs) == 0:
+        return ~keep
+    pieces = np.bincount(owner)
+    for b in np.argsort(-pieces, kind="stable"):
+        if pieces[b] == 0:
+            continue
+        mine = owner == b
+        # the pieces of this branch next to a taken piece of another
+        blocked = np.zeros(len(owner), dtype=bool)
+        for this, other in ((0, 1), (1, 0)):
+            hit = mine[pairs[:, this]] & keep[pairs[:, other]]
+            blocked[pairs[hit, this]] = True
+        keep[mine & ~blocked] = True
+    return keep
+
+
+def _fragments(
+    starts: np.ndarray, ends: np.ndarray, owner: np.ndarray, corners: np.ndarray, spacing: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    # the runs of touching pieces of one branch that are long enough to hold a row:
+    # (k,) fragment of each piece (-1: too short), (f,) length of each fragment from
+    # corner to corner (a free end counts where it is) and (f,) closed loops
+    k = len(starts)
+    tips = np.vstack([starts, ends])
+    piece = np.r_[np.arange(k), np.arange(k)]
+    pairs = cKDTree(tips).query_pairs(1e-6 * spacing, output_type="ndarray")
+    a, b = piece[pairs[:, 0]], piece[pairs[:, 1]]
+    pairs = pairs[(owner[a] == owner[b]) & (a != b)]
+    a, b = piece[pairs[:, 0]], piece[pairs[:, 1]]
+    links = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(k, k))
+    count, fragment = connected_components(links, directed=False)
+    # a tip that meets no other piece of its fragment ends it; one next to a corner
+    # reaches on to the corner
+    free = np.ones(2 * k, dtype=bool)
+    free[pairs.ravel()] = False
+    reach = np.zeros(2 * k)
+    if len(corners):
+        to_corner = cKDTree(corners).query(tips)[0]
+        near = free & (to_corner <= (_CORNER_REACH + _PIECE) * spacing)
+        reach[near] = to_corner[near]
+    pieces = np.linalg.norm(ends - starts, axis=1)
+    held = np.bincount(fragment, weights=pieces, minlength=count)
+    length = held + np.bincount(fragment[piece], weights=reach, minlength=count)
+    closed = np.bincount(fragment[piece], weights=free, minlength=count) == 0
+    long = held >= _MIN_FRAGMENT * spacing
+    renumber = np.full(count, -1)
+    renumber[long] = np.arange(int(long.sum()))
+    return renumber[fragment], length[long], closed[long]
 
 
 def _flat_sides(surface: Surface, edges: np.ndarray, faces: np.ndarray, spacing: float) -> np.ndarray:
@@ -396,9 +470,12 @@ def project_onto_lines(
     best = np.argmin(gap, axis=1)
     rows = np.arange(len(points))
     piece = candidate[rows, best]
+    along = direction[rows, best]
+    along /= np.maximum(np.linalg.norm(along, axis=1, keepdims=True), 1e-300)
     return LineProjection(
         points=closest[rows, best],
         normals=lines.normals[piece],
         face_index=lines.faces[piece],
         distance=gap[rows, best],
+        directions=along,
     )

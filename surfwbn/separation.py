@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .features import FeatureLines, project_onto_lines
 from .projection import MLSProjector, SurfaceProjector, project
 
 __all__ = ["PairFilter", "Separation", "close_pairs", "separate"]
@@ -133,6 +134,53 @@ def _some_tangent(normals: np.ndarray) -> np.ndarray:
     return tangent / np.linalg.norm(tangent, axis=1, keepdims=True)
 
 
+def _pair_directions(
+    points: np.ndarray, normals: np.ndarray, tangents: np.ndarray, on_line: np.ndarray, pairs: np.ndarray
+) -> np.ndarray:
+    # (p, 3) unit direction in which the first of each pair moves away from the second:
+    # along their chord; coincident points, or points one above the other across a thin
+    # gap (their chord along the normal), part along the first one's line if it is on one,
+    # else along some tangent direction, one each way
+    first, second = pairs[:, 0], pairs[:, 1]
+    chord = points[first] - points[second]
+    length = np.linalg.norm(chord, axis=1, keepdims=True)
+    direction = chord / np.maximum(length, np.finfo(float).tiny)
+    along = direction - np.einsum("ij,ij->i", direction, normals[first])[:, None] * normals[first]
+    upright = np.linalg.norm(along, axis=1) < 1e-6
+    direction[upright] = _some_tangent(normals[first][upright])
+    lined = upright & on_line[first]
+    direction[lined] = tangents[first][lined]
+    return direction
+
+
+def _pair_shares(
+    fixed: np.ndarray, on_line: np.ndarray, tangents: np.ndarray, pairs: np.ndarray, direction: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    # each side's share of the parting, by how freely it moves along the chord: a free
+    # point fully, a point on a line as far as its line runs along the chord, a fixed one
+    # not at all; half each between two free points
+    def mobility(side: np.ndarray) -> np.ndarray:
+        along_line = np.abs(np.einsum("ij,ij->i", tangents[side], direction))
+        return np.where(fixed[side], 0.0, np.where(on_line[side], along_line, 1.0))
+
+    first, second = mobility(pairs[:, 0]), mobility(pairs[:, 1])
+    total = first + second
+    share = np.where(total > 0, first / np.maximum(total, np.finfo(float).tiny), 0.0)
+    return share, np.where(total > 0, 1.0 - share, 0.0)
+
+
+def _line_tangents(
+    lines: FeatureLines | None, branch: np.ndarray, points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    # (N,) bool: the points held on a line; (N, 3): the line's unit direction at each
+    # (zero elsewhere)
+    on_line = branch >= 0
+    tangents = np.zeros_like(points)
+    if lines is not None and on_line.any():
+        tangents[on_line] = project_onto_lines(lines, points[on_line], branch[on_line]).directions
+    return on_line, tangents
+
+
 def separate(
     projector: SurfaceProjector | MLSProjector,
     points: np.ndarray,
@@ -144,12 +192,16 @@ def separate(
     apart: PairFilter | None = None,
     max_steps: int = 100,
     margin: float = 0.01,
+    lines: FeatureLines | None = None,
+    line_branch: np.ndarray | None = None,
 ) -> Separation:
     """Push points closer than the sum of their radii apart along the surface.
 
     Each step finds every such pair and moves both halfway out of the overlap (to the sum
     times ``1 + margin``) along their chord, taken in each one's tangent plane, then
     returns them to the surface; a fixed point stays and its partner moves the whole way.
+    A point held on a feature line moves along its line only, and takes the share of the
+    parting that its line's run along the chord allows (its partner the rest).
     Points in no close pair stay where they are.
 
     Parameters
@@ -173,6 +225,11 @@ def separate(
         Cap on push steps.
     margin : float
         Relative clearance a push leaves beyond the sum of the radii.
+    lines : FeatureLines, optional
+        Feature lines that hold some of the points.
+    line_branch : (N,) int array, optional
+        The branch of ``lines`` (``lines.branch_pieces``) that holds each point, -1 for
+        the points off the lines; all off the lines when omitted.
 
     Returns
     -------
@@ -183,6 +240,14 @@ def separate(
     face_index = np.array(face_index)
     radii = np.asarray(radii, dtype=np.float64)
     fixed = np.zeros(len(points), dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
+    if line_branch is None or lines is None:
+        line_branch = np.full(len(points), -1)
+    line_branch = np.asarray(line_branch, dtype=np.int64)
+    if line_branch.shape != (len(points),):
+        raise ValueError(
+            f"line_branch must hold one branch per point ({len(points)}), got shape {line_branch.shape}"
+        )
+    on_line, tangents = _line_tangents(lines, line_branch, points)
     # later steps: only pairs with a point that just moved can be close (one tree of the
     # starting positions, searched around those points)
     tree, start = cKDTree(points), points.copy()
@@ -193,28 +258,27 @@ def separate(
     steps = 0
     while len(pairs) and steps < max_steps:
         first, second = pairs[:, 0], pairs[:, 1]
-        chord = points[first] - points[second]
-        length = np.linalg.norm(chord, axis=1, keepdims=True)
-        direction = chord / np.maximum(length, np.finfo(float).tiny)
-        # coincident points, or points one above the other across a thin gap (their chord
-        # along the normal), part along some tangent direction, one each way
-        along = direction - np.einsum("ij,ij->i", direction, normals[first])[:, None] * normals[first]
-        upright = np.linalg.norm(along, axis=1) < 1e-6
-        direction[upright] = _some_tangent(normals[first][upright])
-        # each side's share of the parting: half, all of it when the other is fixed
-        share_first = np.where(fixed[first], 0.0, np.where(fixed[second], 1.0, 0.5))
-        share_second = np.where(fixed[second], 0.0, 1.0 - share_first)
+        direction = _pair_directions(points, normals, tangents, on_line, pairs)
+        share_first, share_second = _pair_shares(fixed, on_line, tangents, pairs, direction)
         push = np.zeros_like(points)
         np.add.at(push, first, (share_first * deficit)[:, None] * direction)
         np.add.at(push, second, -(share_second * deficit)[:, None] * direction)
-        # in the tangent plane, so that the push runs along the surface
+        # in the tangent plane, so that the push runs along the surface; along its line for
+        # a point on one
         push -= np.einsum("ij,ij->i", push, normals)[:, None] * normals
+        push[on_line] = np.einsum("ij,ij->i", push[on_line], tangents[on_line])[:, None] * tangents[on_line]
         involved = np.zeros(len(points), dtype=bool)
         involved[pairs.ravel()] = True
         involved &= ~fixed
-        shift = np.flatnonzero(involved)
+        shift = np.flatnonzero(involved & ~on_line)
         landed = project(projector, points[shift] + push[shift], normals=normals[shift])
         points[shift], normals[shift], face_index[shift] = landed.points, landed.normals, landed.face_index
+        slide = np.flatnonzero(involved & on_line)
+        if len(slide):
+            onto = project_onto_lines(lines, points[slide] + push[slide], line_branch[slide])
+            points[slide], normals[slide], face_index[slide] = onto.points, onto.normals, onto.face_index
+            tangents[slide] = onto.directions
+        shift = np.flatnonzero(involved)
         moved[shift] = True
         steps += 1
         drift = float(np.sqrt(np.max(np.einsum("ij,ij->i", points - start, points - start))))

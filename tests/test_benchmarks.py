@@ -49,3 +49,39 @@ def test_quick_quality_is_the_same_on_every_run(run_all):
     first, second = run_all.run_case(case), run_all.run_case(case)
     for name in ("delta_min", "delta_p01", "delta_avg", "capacity_cv"):
         assert first[name] == second[name]
+
+
+@pytest.fixture(scope="module")
+def corpus_script():
+    # benchmarks/corpus.py, loaded as its command line runs it (its folder on the path)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.syspath_prepend(str(BENCHMARKS))
+        spec = importlib.util.spec_from_file_location("corpus", BENCHMARKS / "corpus.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    return module
+
+
+def test_quick_corpus_table_puts_the_worst_mesh_first(corpus_script, tmp_path):
+    import json
+
+    paths = corpus_script.mesh_paths(quick=True)
+    if len(paths) < len(corpus_script.QUICK_MESHES):
+        pytest.skip("the corpus is not available")
+    assert corpus_script.main(["--quick", "--peers", "--out-dir", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "corpus_quick.json").read_text())
+    rows = data["rows"]
+    assert sorted(r["mesh"] for r in rows) == sorted(corpus_script.QUICK_MESHES)
+    for row in rows:
+        assert row["method"] == "surfwbn" and row["achieved_n"] == row["n"] == corpus_script.QUICK_N
+        # the same-sheet neighbour is searched among fewer points: never nearer
+        assert row["same_sheet_delta_avg"] >= row["delta_avg"] - 1e-12
+        assert row["delta_min"] <= row["delta_p01"] <= row["delta_avg"]
+    for key, (_, larger_better) in corpus_script.METRICS.items():
+        values = [r[key] for r in rows]
+        worst = data["worst"]["surfwbn"][key]
+        assert worst["value"] == (min(values) if larger_better else max(values))
+    table = (tmp_path / "corpus_quick.md").read_text()
+    assert table.index("Worst mesh on each metric") < table.index("surfwbn, worst δ_min first")
+    with pytest.raises(ValueError, match="--peers: unknown peer"):
+        corpus_script.available_peers(["nope"])

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 import trimesh
+from scipy.spatial import cKDTree
 
 import surfwbn
 from surfwbn.analysis import spacing_stats
@@ -166,3 +167,50 @@ def test_command_line_reports_the_feature_samples(tmp_path, box, capsys):
         == 0
     )
     assert "on feature lines" not in capsys.readouterr().out
+
+
+@pytest.fixture(scope="module")
+def touching_boxes():
+    # separate closed parts that touch, with short creases and a step whose two creases
+    # run 0.005 apart (see data_gen.meshes.touching_boxes)
+    from data_gen.meshes import touching_boxes
+
+    return make_surface(*touching_boxes())
+
+
+def _spacing(surface, n):
+    return np.sqrt(2 * surface.area / (np.sqrt(3) * n))
+
+
+def test_lines_side_by_side_share_one_row(touching_boxes):
+    spacing = _spacing(touching_boxes, 1500)
+    lines = sharp_lines(touching_boxes, angle=60, spacing=spacing)
+    # no two branches within a spacing of each other
+    pairs = cKDTree(lines.midpoints).query_pairs(spacing, output_type="ndarray")
+    assert not np.any(lines.branch[pairs[:, 0]] != lines.branch[pairs[:, 1]])
+    # the step's two creases (x = 0.8, z = 0.25 and 0.255) hold one row between them
+    step = np.abs(lines.midpoints[:, 0] - 0.8) < 1e-9
+    assert step.sum() > 0
+    assert len(np.unique(np.round(lines.midpoints[step, 2], 9))) == 1
+    # every branch holds at least three spacings of line, and its count of samples
+    held = np.bincount(lines.branch, weights=lines.lengths)
+    assert held.min() >= 3 * spacing
+    assert np.all(branch_counts(lines, spacing) >= 1)
+    # the short creases of the small cubes (0.08 and less) hold none
+    x, y, z = lines.midpoints.T
+    cubes = (y > 0.42 - 1e-9) & (x < 0.42 + 1e-9) & (z > 0.1 + 1e-9)
+    assert not cubes.any()
+
+
+def test_feature_samples_of_touching_parts_keep_apart(touching_boxes):
+    # before lines shared rows and line samples could be pushed apart, this mesh gave
+    # delta_min 0.31 and 11 pairs closer than 0.6 d_hex at n = 1500, seed 0 (measured
+    # after: 0.62 and none)
+    n = 1500
+    result = surfwbn.sample(touching_boxes, n, seed=0)
+    assert result.on_features.sum() > 100
+    stats = spacing_stats(result.points, touching_boxes.area)
+    assert stats.delta_min >= 0.6
+    assert len(cKDTree(result.points).query_pairs(1e-9)) == 0
+    # the samples held on lines stay on the mesh's edges
+    assert distance_to_mesh(touching_boxes, result.points).max() < 1e-9

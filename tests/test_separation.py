@@ -94,3 +94,35 @@ def test_pairs_across_a_thin_gap_stay_when_asked_and_part_otherwise():
     assert np.linalg.norm(kept.points[2] - kept.points[3]) >= 0.1
     pushed = separate(projector, points, normals, faces, radii)
     assert np.linalg.norm(pushed.points[0] - pushed.points[1]) >= 0.1
+
+
+def test_samples_on_a_line_slide_along_it_and_stay_on_it():
+    from surfwbn.features import sharp_lines
+
+    box = trimesh.creation.box([1.0, 1.3, 0.8]).subdivide().subdivide()
+    surface = make_surface(box.vertices, box.faces)
+    lines = sharp_lines(surface, angle=60, spacing=0.05)
+    projector = build_projector(surface, refine(surface, 0.05))
+    # the branch along z at x = 0.5, y = 0.65
+    branch = lines.branch[np.argmin(np.linalg.norm(lines.midpoints - [0.5, 0.65, 0.0], axis=1))]
+    # two coincident samples and a third close by on the line, a free sample beside it
+    # on the face x = 0.5, and a lone free one
+    points = np.array(
+        [[0.5, 0.65, 0.0], [0.5, 0.65, 0.0], [0.5, 0.65, 0.02], [0.5, 0.63, 0.1], [0.5, 0.0, 0.0]]
+    )
+    landed = project(projector, points)
+    on_line = np.array([branch, branch, branch, -1, -1])
+    radii = np.full(5, 0.025)
+    done = separate(
+        projector, points, landed.normals, landed.face_index, radii, lines=lines, line_branch=on_line
+    )
+    # the line samples are still exactly on the edge, and no pair is closer than 0.05
+    np.testing.assert_allclose(done.points[:3, :2], np.tile([0.5, 0.65], (3, 1)), atol=1e-12)
+    gaps = np.linalg.norm(done.points[:, None] - done.points, axis=2)[np.triu_indices(5, 1)]
+    assert gaps.min() >= 0.05 and done.overlapping_after == 0
+    # the free sample beside the line moved off it across the face (the line samples
+    # cannot move that way); the lone one stayed
+    assert abs(done.points[3, 0] - 0.5) < 1e-9 and done.points[3, 1] < 0.63
+    np.testing.assert_array_equal(done.points[4], points[4])
+    with pytest.raises(ValueError, match="line_branch must hold one branch per point"):
+        separate(projector, points, landed.normals, landed.face_index, radii, lines=lines, line_branch=[0])

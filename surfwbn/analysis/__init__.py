@@ -48,6 +48,7 @@ from .spacing import (
     orientational_order,
     plan_conflicts_ratio,
     relative_radius,
+    same_sheet_stats,
     spacing_stats,
 )
 
@@ -56,6 +57,7 @@ __all__ = [
     "SpacingStats",
     "hex_spacing",
     "spacing_stats",
+    "same_sheet_stats",
     "capacity_stats",
     "captured_areas",
     "CapacityStats",

@@ -25,6 +25,7 @@ __all__ = [
     "SpacingStats",
     "hex_spacing",
     "spacing_stats",
+    "same_sheet_stats",
     "capacity_stats",
     "captured_areas",
     "CapacityStats",
@@ -91,6 +92,69 @@ def spacing_stats(points: np.ndarray, area: float, *, mask: np.ndarray | None = 
     if mask is not None:
         nearest = nearest[mask]
     d_hex = hex_spacing(area, len(points))
+    relative = nearest / d_hex
+    return SpacingStats(
+        delta_min=float(relative.min()),
+        delta_avg=float(relative.mean()),
+        p01=float(np.percentile(relative, 1)),
+        p05=float(np.percentile(relative, 5)),
+        d_hex=d_hex,
+        count=int(len(relative)),
+    )
+
+
+def same_sheet_stats(
+    points: np.ndarray, normals: np.ndarray, area: float, *, mask: np.ndarray | None = None
+) -> SpacingStats:
+    """Nearest-neighbour spacing within one sheet: among the points whose normals agree.
+
+    Across a part thinner than the spacing (a cow's ear, two sides of a sheet) the
+    nearest point in space lies on the other side, so the 3D statistics are bounded by
+    the thickness however well each side is spread. Here each point's neighbour is the
+    nearest point j with n_i . n_j > 0, which on a thin two-sided part is the nearest
+    point of its own side. A point with no such point keeps its 3D nearest neighbour.
+
+    Parameters
+    ----------
+    points : (n, 3) float array
+    normals : (n, 3) float array
+        Unit normals of the surface at the points, consistently oriented.
+    area : float
+        Area of the surface the n points cover.
+    mask : (n,) bool array, optional
+        Points to report on; neighbours are searched among all.
+
+    Returns
+    -------
+    SpacingStats
+        As :func:`spacing_stats`, over d_hex of all n points on ``area``.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    normals = np.asarray(normals, dtype=np.float64)
+    if normals.shape != points.shape:
+        raise ValueError(f"normals must have the shape of points {points.shape}, got {normals.shape}")
+    n = len(points)
+    if n < 2:
+        raise ValueError(f"need at least 2 points for a nearest neighbour, got {n}")
+    tree = cKDTree(points)
+    nearest = np.full(n, np.inf)
+    todo = np.arange(n)
+    k = min(16, n)
+    while len(todo):
+        distance, index = tree.query(points[todo], k=k)
+        distance, index = distance.reshape(len(todo), k), index.reshape(len(todo), k)
+        agree = np.einsum("ij,ikj->ik", normals[todo], normals[index]) > 0
+        agree &= index != todo[:, None]
+        found = agree.any(axis=1)
+        first = np.argmax(agree, axis=1)
+        nearest[todo[found]] = distance[found, first[found]]
+        if k == n:
+            nearest[todo[~found]] = distance[~found, 1]
+            break
+        todo, k = todo[~found], min(4 * k, n)
+    if mask is not None:
+        nearest = nearest[mask]
+    d_hex = hex_spacing(area, n)
     relative = nearest / d_hex
     return SpacingStats(
         delta_min=float(relative.min()),

@@ -325,14 +325,21 @@ def separate_close_pairs(problem: SamplingProblem, state: SamplerState) -> tuple
         def apart(points: np.ndarray, normals: np.ndarray, pairs: np.ndarray) -> np.ndarray:
             return pairs_apart(table, points, normals, pairs, below_cosine=_GAP_COSINE)
 
+    # corner samples stay; samples on feature lines slide along their branch
+    line_branch = None
+    if problem.lines is not None:
+        line_branch = np.full(problem.n, -1)
+        line_branch[problem.on_lines] = problem.line_branch
     separation = separate(
         problem.projector,
         state.points,
         state.normals,
         state.face_index,
         radii,
-        fixed=problem.held,
+        fixed=problem.at_corners,
         apart=apart,
+        lines=problem.lines,
+        line_branch=line_branch,
     )
     if separation.moved == 0:
         return state, 0
