@@ -347,6 +347,25 @@ def _cluster_pieces(
     return points, mass, normals
 
 
+# Pieces of less than this share of a quadrature cell's area (those of a needle face's
+# strips, of specks) are left out of the quadrature: alone in a grid cell each would be a
+# point of no mass, and a needle's length of them would crowd out the real points
+_NEGLIGIBLE = 1e-6
+
+
+def _without_negligible(refined: RefinedSurface, cell_area: float) -> RefinedSurface:
+    # the refinement without its pieces of negligible area (the masses are normalised after)
+    keep = refined.areas >= _NEGLIGIBLE * cell_area
+    if keep.all():
+        return refined
+    return RefinedSurface(
+        centroids=refined.centroids[keep],
+        areas=refined.areas[keep],
+        parent_face=refined.parent_face[keep],
+        max_edge=refined.max_edge,
+    )
+
+
 def surface_quadrature(
     surface: Surface | PointSurface, m: int, *, refined: RefinedSurface | None = None, lloyd_steps: int = 1
 ) -> Quadrature:
@@ -393,6 +412,7 @@ def surface_quadrature(
         refined = refine(surface, PIECE_EDGE * spacing)
     if len(refined.areas) < m:
         raise ValueError(f"the refinement has {len(refined.areas)} triangles, fewer than m = {m}")
+    refined = _without_negligible(refined, surface.area / m)
     piece_normals = surface.face_normals[refined.parent_face]
     # the pieces' frame is their faces' (same centroid, same axes to rounding), from the
     # faces rather than their many pieces

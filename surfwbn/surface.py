@@ -13,9 +13,12 @@ __all__ = [
     "Surface",
     "RefinedSurface",
     "make_surface",
+    "flipped_edges",
+    "DEGENERATE_AREA",
     "planar_rectangle",
     "unit_square",
     "refine",
+    "piece_count",
     "principal_frame",
 ]
 
@@ -43,6 +46,11 @@ class Surface:
         Width and height of a planar rectangle [0, w] x [0, h] at z = 0 made by
         :func:`planar_rectangle` (or :func:`unit_square`), which then gets a regular grid
         quadrature; None for any other surface.
+    dropped_faces : int
+        Input faces dropped as degenerate (area below ``DEGENERATE_AREA`` times the
+        squared bounding-box diagonal).
+    dropped_area : float
+        Their total area.
     """
 
     vertices: np.ndarray
@@ -52,6 +60,24 @@ class Surface:
     source_face: np.ndarray
     area: float
     planar_extent: tuple[float, float] | None = None
+    dropped_faces: int = 0
+    dropped_area: float = 0.0
+
+    @property
+    def centre(self) -> np.ndarray:
+        """(3,) float array: the centre of the bounding box of the faces' vertices.
+
+        The sampler works on the mesh moved by ``-centre`` (see :func:`centred`): a mesh
+        far from the origin keeps the digits its own size needs.
+        """
+        used = self.vertices[self.faces]
+        return 0.5 * (used.min(axis=(0, 1)) + used.max(axis=(0, 1)))
+
+    @property
+    def extent(self) -> float:
+        """The diagonal of the faces' bounding box: the mesh's own length scale."""
+        used = self.vertices[self.faces]
+        return float(np.linalg.norm(used.max(axis=(0, 1)) - used.min(axis=(0, 1))))
 
     @property
     def planar_square(self) -> bool:
@@ -74,8 +100,9 @@ def make_surface(
     vertices : (n_v, 3) float array_like
         Vertex positions; all must be finite.
     faces : (n_f, 3) int array_like
-        Triangles as vertex indices. Faces of zero area (repeated or collinear vertices)
-        are dropped; duplicate vertices and several connected components are fine.
+        Triangles as vertex indices. Faces of zero area (repeated or collinear vertices, or
+        an area below ``DEGENERATE_AREA`` of the squared bounding-box diagonal) are dropped;
+        duplicate vertices and several connected components are fine.
     planar_extent : (float, float), optional
         Set by :func:`planar_rectangle` only (see :class:`Surface`).
 
@@ -87,7 +114,7 @@ def make_surface(
     ------
     ValueError
         If there are no faces, an index is out of range, a coordinate is NaN or infinite,
-        or the total area is zero.
+        the total area is zero, or the dropped faces hold more than 1 % of the area.
     """
     vertex_array = points_array(vertices, "vertices")
     face_array = np.asarray(faces)
@@ -103,13 +130,22 @@ def make_surface(
             f"face indices must lie in [0, {len(vertex_array) - 1}], "
             f"got [{face_array.min()}, {face_array.max()}]"
         )
-    cross = _triangle_cross(vertex_array, face_array)
+    # areas and normals from the corners moved to the bounding box's centre: far from the
+    # origin the differences stay exact and the threshold follows the mesh's own size
+    used = vertex_array[face_array]
+    low, high = used.min(axis=(0, 1)), used.max(axis=(0, 1))
+    cross = _triangle_cross(vertex_array - 0.5 * (low + high), face_array)
     double_area = np.linalg.norm(cross, axis=1)
-    scale = np.abs(vertex_array).max()
-    keep = double_area > (np.finfo(np.float64).eps * 16) * max(scale, np.finfo(float).tiny) ** 2
+    diagonal = float(np.linalg.norm(high - low))
+    keep = double_area > 2 * DEGENERATE_AREA * max(diagonal, np.finfo(float).tiny) ** 2
     if not keep.any():
-        raise ValueError("the mesh has zero area: every face is degenerate")
+        raise ValueError(
+            f"the mesh has zero area: all {len(face_array)} faces are degenerate "
+            f"(area below {DEGENERATE_AREA:.0e} of the squared bounding-box diagonal)"
+        )
     areas = 0.5 * double_area[keep]
+    dropped_area = float(0.5 * double_area[~keep].sum())
+    _check_dropped(int((~keep).sum()), dropped_area, dropped_area + float(areas.sum()))
     return Surface(
         vertices=vertex_array,
         faces=face_array[keep],
@@ -118,7 +154,56 @@ def make_surface(
         source_face=np.flatnonzero(keep),
         area=float(areas.sum()),
         planar_extent=planar_extent,
+        dropped_faces=int((~keep).sum()),
+        dropped_area=dropped_area,
     )
+
+
+# A face is degenerate below this area relative to the squared diagonal of the mesh's
+# bounding box (rounding of the cross product is about 1e-16 of it); at most this share of
+# the area may be dropped as degenerate
+DEGENERATE_AREA = 1e-14
+_DROPPED_SHARE = 0.01
+
+
+def _check_dropped(count: int, dropped: float, total: float) -> None:
+    # more than a sliver of the area in degenerate faces: the mesh is not what it seems
+    if total > 0 and dropped > _DROPPED_SHARE * total:
+        raise ValueError(
+            f"{count} degenerate faces hold {100 * dropped / total:.2g} % of the mesh's area, "
+            f"more than {100 * _DROPPED_SHARE:g} %: the mesh is too thin for its bounding box"
+        )
+
+
+def flipped_edges(surface: Surface) -> tuple[int, int]:
+    """Interior edges whose two faces run them the same way, a sign of flipped faces.
+
+    Two consistently oriented faces traverse the edge they share in opposite directions;
+    only edges of exactly two faces (by vertex index) count, so an unwelded mesh has none.
+
+    Parameters
+    ----------
+    surface : Surface
+
+    Returns
+    -------
+    flipped : int
+        Interior edges traversed the same way by both their faces.
+    interior : int
+        Edges shared by exactly two faces.
+
+    Examples
+    --------
+    >>> flipped_edges(unit_square())
+    (0, 1)
+    """
+    start = surface.faces.ravel()
+    end = np.roll(surface.faces, -1, axis=1).ravel()
+    key = np.minimum(start, end) * len(surface.vertices) + np.maximum(start, end)
+    _, inverse, count = np.unique(key, return_inverse=True, return_counts=True)
+    forward = np.bincount(inverse.ravel(), weights=start < end, minlength=len(count))
+    interior = count == 2
+    return int((interior & (forward != 1)).sum()), int(interior.sum())
 
 
 def planar_rectangle(width: float, height: float) -> Surface:
@@ -198,8 +283,100 @@ def _lattice_centroids(k: int) -> np.ndarray:
     return np.vstack([upward, downward]) / k
 
 
+# A face whose height over its longest edge is at most this share of the edge bound, and
+# whose longest edge takes at least _STRIP_DIVISIONS divisions, is cut into strips across
+# its length (about 2 l / max_edge pieces) instead of the k^2 of a lattice
+_STRIP_HEIGHT = 0.5
+_STRIP_DIVISIONS = 4
+
+
+@dataclass(frozen=True)
+class _Plan:
+    # how each face is refined: lattice divisions k (k^2 pieces), or strips (strip faces
+    # split at the foot of the height into two right triangles of k1 and k2 steps)
+    divisions: np.ndarray
+    strip: np.ndarray
+    tip: np.ndarray
+    top: np.ndarray
+    steps: np.ndarray
+
+    @property
+    def count(self) -> int:
+        lattice = self.divisions[~self.strip]
+        return int((lattice.astype(np.float64) ** 2).sum() + (2 * self.steps - 1).sum())
+
+
+def _plan(corners: np.ndarray, max_edge: float) -> _Plan:
+    # lattice divisions from the longest edge; needles cut into strips along it
+    edges = corners - np.roll(corners, 1, axis=1)  # edge i ends at corner i
+    lengths = np.linalg.norm(edges, axis=2)
+    longest = lengths.max(axis=1)
+    divisions = np.maximum(np.ceil(longest / max_edge - 1e-9), 1).astype(np.int64)
+    double_area = np.linalg.norm(np.cross(edges[:, 1], edges[:, 2]), axis=1)
+    height = double_area / np.maximum(longest, np.finfo(float).tiny)
+    strip = (height <= _STRIP_HEIGHT * max_edge) & (divisions >= _STRIP_DIVISIONS)
+    faces = np.flatnonzero(strip)
+    # the longest edge runs from corner e-1 to corner e; the apex is corner e+1; the foot
+    # of the height splits the face into two right triangles, each a tip, the foot and the apex
+    e = lengths[faces].argmax(axis=1)
+    start, end, apex = (corners[faces, (e + shift) % 3] for shift in (-1, 0, 1))
+    base = end - start
+    t = np.clip(np.einsum("ij,ij->i", apex - start, base) / np.einsum("ij,ij->i", base, base), 0, 1)
+    foot = start + t[:, None] * base
+    step = np.sqrt(max_edge**2 - height[faces] ** 2)
+    tip = np.concatenate([start, end])
+    top = np.concatenate([apex, apex])
+    legs = np.linalg.norm(np.concatenate([foot - start, end - foot]), axis=1)
+    steps = np.maximum(np.ceil(legs / np.concatenate([step, step]) - 1e-9), 1).astype(np.int64)
+    feet = np.concatenate([foot, foot])
+    return _Plan(divisions, strip, np.stack([tip, feet, top], axis=1), np.concatenate([t, 1 - t]), steps)
+
+
+def piece_count(surface: Surface, max_edge: float) -> int:
+    """The number of pieces ``refine(surface, max_edge)`` makes, counted without making them.
+
+    Parameters
+    ----------
+    surface : Surface
+    max_edge : float
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> piece_count(unit_square(), 0.25)
+    72
+    """
+    return _plan(surface.vertices[surface.faces], max_edge).count
+
+
+def _strip_pieces(plan: _Plan, areas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    # centroids and areas of the strips of right triangles (tip, foot, apex) cut into
+    # ``steps`` steps from the tip: step i is the triangles (b_i, b_i+1, t_i+1) and, but for
+    # the first, (b_i, t_i+1, t_i), where b and t run from the tip to the foot and the apex
+    tip, foot, apex = plan.tip[:, 0], plan.tip[:, 1], plan.tip[:, 2]
+    k = plan.steps
+    owner = np.repeat(np.arange(len(k)), 2 * k - 1)
+    first = np.cumsum(2 * k - 1) - (2 * k - 1)
+    rank = np.arange(len(owner)) - first[owner]
+    lower = rank < k[owner]
+    i = np.where(lower, rank, rank - k[owner] + 1).astype(np.float64)
+    kk = k[owner].astype(np.float64)
+    along = np.where(lower, 2 * i + 1, i) / (3 * kk)
+    across = np.where(lower, i + 1, 2 * i + 1) / (3 * kk)
+    centroids = tip[owner] + along[:, None] * (foot - tip)[owner] + across[:, None] * (apex - tip)[owner]
+    share = np.where(lower, i + 1, i) / kk**2
+    return centroids, areas[owner] * plan.top[owner] * share
+
+
 def refine(surface: Surface, max_edge: float) -> RefinedSurface:
-    """Split every face into k^2 equal sub-triangles with edges at most ``max_edge``.
+    """Split every face into pieces with edges at most ``max_edge``.
+
+    A face is split into k^2 equal sub-triangles, k from its longest edge; a needle (its
+    height at most half of ``max_edge``) is cut into strips across its length instead,
+    about 2 l / ``max_edge`` pieces rather than (l / ``max_edge``)^2.
 
     Parameters
     ----------
@@ -218,38 +395,51 @@ def refine(surface: Surface, max_edge: float) -> RefinedSurface:
     (72, 1.0)
     """
     corners = surface.vertices[surface.faces]
-    edge1 = corners[:, 1] - corners[:, 0]
-    edge2 = corners[:, 2] - corners[:, 0]
-    longest = np.max(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2), axis=1)
-    divisions = np.maximum(np.ceil(longest / max_edge - 1e-9), 1).astype(np.int64)
-    if _kernels.AVAILABLE:
-        # the same pieces in the same order (faces grouped by k), in one compiled pass
-        order = np.argsort(divisions, kind="stable")
-        k = divisions[order]
-        return RefinedSurface(
-            centroids=_kernels.lattice_pieces(corners, order, k),
-            areas=np.repeat(surface.face_areas[order] / k**2, k**2),
-            parent_face=np.repeat(order, k**2),
-            max_edge=float(max_edge),
-        )
-    centroids, areas, parents = [], [], []
-    for k in np.unique(divisions):
-        faces = np.flatnonzero(divisions == k)
-        lattice = _lattice_centroids(int(k))
-        points = (
-            corners[faces, None, 0]
-            + lattice[None, :, 0, None] * edge1[faces, None]
-            + lattice[None, :, 1, None] * edge2[faces, None]
-        )
-        centroids.append(points.reshape(-1, 3))
-        areas.append(np.repeat(surface.face_areas[faces] / k**2, k**2))
-        parents.append(np.repeat(faces, k**2))
+    plan = _plan(corners, max_edge)
+    lattice = np.flatnonzero(~plan.strip)
+    centroids, areas, parents = _lattice(surface, corners, lattice, plan.divisions)
+    strips = np.flatnonzero(plan.strip)
+    if len(strips):
+        strip_centroids, strip_areas = _strip_pieces(plan, np.concatenate([surface.face_areas[strips]] * 2))
+        centroids.append(strip_centroids)
+        areas.append(strip_areas)
+        parents.append(np.repeat(np.concatenate([strips, strips]), 2 * plan.steps - 1))
     return RefinedSurface(
         centroids=np.concatenate(centroids),
         areas=np.concatenate(areas),
         parent_face=np.concatenate(parents),
         max_edge=float(max_edge),
     )
+
+
+def _lattice(
+    surface: Surface, corners: np.ndarray, lattice: np.ndarray, divisions: np.ndarray
+) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
+    # the k^2 equal sub-triangles of the faces ``lattice``, grouped by k
+    if _kernels.AVAILABLE:
+        # the same pieces in the same order (faces grouped by k), in one compiled pass
+        order = lattice[np.argsort(divisions[lattice], kind="stable")]
+        k = divisions[order]
+        return (
+            [_kernels.lattice_pieces(corners, order, k)],
+            [np.repeat(surface.face_areas[order] / k**2, k**2)],
+            [np.repeat(order, k**2)],
+        )
+    edge1 = corners[:, 1] - corners[:, 0]
+    edge2 = corners[:, 2] - corners[:, 0]
+    centroids, areas, parents = [np.empty((0, 3))], [np.empty(0)], [np.empty(0, dtype=np.int64)]
+    for k in np.unique(divisions[lattice]):
+        faces = lattice[divisions[lattice] == k]
+        points = _lattice_centroids(int(k))
+        points = (
+            corners[faces, None, 0]
+            + points[None, :, 0, None] * edge1[faces, None]
+            + points[None, :, 1, None] * edge2[faces, None]
+        )
+        centroids.append(points.reshape(-1, 3))
+        areas.append(np.repeat(surface.face_areas[faces] / k**2, k**2))
+        parents.append(np.repeat(faces, k**2))
+    return centroids, areas, parents
 
 
 def principal_frame(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -77,3 +77,39 @@ def test_principal_frame_turns_with_the_points():
 def test_unit_square():
     square = unit_square()
     assert square.area == 1.0 and square.planar_square
+
+
+def test_the_degeneracy_threshold_follows_the_mesh_not_its_position():
+    # a unit triangle and one a million times smaller in area: kept at the origin and at 1e7
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1e-3, 0, 1], [0, 1e-3, 1]], float)
+    faces = [[0, 1, 2], [3, 4, 5]]
+    for offset in (0.0, 1e7):
+        surface = make_surface(vertices + offset, faces)
+        assert len(surface.faces) == 2 and surface.dropped_faces == 0
+        np.testing.assert_allclose(surface.face_areas, [0.5, 5e-7], rtol=1e-6)
+        np.testing.assert_allclose(surface.face_normals, [[0, 0, 1], [0, 0, 1]], atol=1e-6)
+    # a face below DEGENERATE_AREA of the squared diagonal is dropped and counted
+    thin = np.vstack([vertices[:3], [[0, 0, 0], [1, 0, 0], [0.5, 1e-16, 0]]])
+    surface = make_surface(thin, [[0, 1, 2], [3, 4, 5]])
+    assert surface.dropped_faces == 1 and 0 < surface.dropped_area < 1e-15
+    np.testing.assert_array_equal(surface.source_face, [0])
+
+
+def test_flipped_edges_finds_faces_run_the_wrong_way():
+    from surfwbn.surface import flipped_edges
+
+    square = unit_square()
+    assert flipped_edges(square) == (0, 1)
+    flipped = make_surface(square.vertices, [[0, 1, 2], [0, 3, 2]])
+    assert flipped_edges(flipped) == (1, 1)
+
+
+def test_piece_count_is_the_refinement_size():
+    from surfwbn.surface import piece_count
+
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [0.3, 0.8, 0], [0, 0, 1], [5, 0, 1], [2.5, 0.01, 1]], float)
+    surface = make_surface(vertices, [[0, 1, 2], [3, 4, 5]])
+    for edge in (0.5, 0.1, 0.02, 0.007):
+        pieces = refine(surface, edge)
+        assert piece_count(surface, edge) == len(pieces.areas)
+        np.testing.assert_allclose(np.bincount(pieces.parent_face, weights=pieces.areas), surface.face_areas)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._geometry import hex_spacing
+from .._progress import stage
 from ..classes import ClassSpec, Measure, PointMeasures, build_measures, class_spec
 from ..cost import QuadTrees, quad_trees
 from ..density import DensityLike, density_masses
@@ -19,16 +20,10 @@ from ..projection import MLSProjector, SurfaceProjector, build_mls_projector, bu
 from ..quadrature import Quadrature, quadrature_spacing, surface_quadrature
 from ..surface import Surface, refine
 from .config import SamplerConfig, config_for
-from .memory import _check_memory
+from .memory import _PROJECTOR_PIECE, _check_memory
 from .problem import SamplingProblem, _is_uniform
 
 __all__ = ["prepare"]
-
-
-# Edge bound of the refinement whose pieces find the projection's candidate faces, in
-# sample spacings sqrt(A / n): coarse enough for a fast candidate query, fine enough that
-# the closest face is among the candidates.
-_PROJECTOR_PIECE = 0.7
 
 
 def prepare(
@@ -76,8 +71,10 @@ def prepare(
     _check_domain(surface, n, config, targets)
     m = int(np.ceil(n / config.quad_ratio)) if targets is None else len(targets.points)
     _check_memory(surface, spec, config, quadrature_size=m)
-    projector = _build_projector(surface, n, config)
-    quadrature = _build_quadrature(surface, projector, spec, config, m, density=density, targets=targets)
+    with stage("projector"):
+        projector = _build_projector(surface, n, config)
+    with stage("quadrature"):
+        quadrature = _build_quadrature(surface, projector, spec, config, m, density=density, targets=targets)
     densities = _class_densities(density, spec)
     class_masses = _class_masses(surface, quadrature, projector, spec, densities, targets)
     # densities on the surface: each measure's eps follows its effective area; point
@@ -93,7 +90,10 @@ def prepare(
     geodesic = _geodesic_table(surface, quadrature, measures, config)
     coarse: tuple[Quadrature, ...] = ()
     if targets is None and geodesic is None and spec.n_classes > 1:
-        measures, coarse = _coarse_measures(surface, projector, spec, config, densities, measures, quadrature)
+        with stage("class quadratures"):
+            measures, coarse = _coarse_measures(
+                surface, projector, spec, config, densities, measures, quadrature
+            )
     held = _held_samples(
         surface, spec, config, quadrature, measures, class_masses, geodesic=geodesic, targets=targets
     )
@@ -220,7 +220,8 @@ def _geodesic_table(
     # largest search radius (geodesic metric only; none on the unit square)
     if config.metric == "geodesic" and not surface.planar_square:
         search = max(measure.radius for measure in measures) * (1 + config.neighbour_slack)
-        return geodesic_table(surface, quadrature, search)
+        with stage("geodesic table"):
+            return geodesic_table(surface, quadrature, search)
     return None
 
 
@@ -257,9 +258,10 @@ def _held_samples(
         and _is_uniform(class_masses[0], quadrature)
     ):
         return _HeldSamples()
-    lines, on_lines, at_corners, line_branch = _feature_samples(
-        surface, sum(spec.counts), config.feature_angle
-    )
+    with stage("feature lines"):
+        lines, on_lines, at_corners, line_branch = _feature_samples(
+            surface, sum(spec.counts), config.feature_angle
+        )
     if lines is None:
         return _HeldSamples()
     reach = max(measure.radius for measure in measures)
@@ -309,11 +311,12 @@ def _quad_trees(measures: Sequence[Measure], quadratures: Sequence[Quadrature]) 
     # support share theirs)
     built: dict[tuple[int, bytes], QuadTrees] = {}
     trees = []
-    for measure in measures:
-        key = (measure.level, np.asarray(measure.quad_index).tobytes())
-        if key not in built:
-            built[key] = quad_trees(quadratures[measure.level].points[measure.quad_index])
-        trees.append(built[key])
+    with stage("trees"):
+        for measure in measures:
+            key = (measure.level, np.asarray(measure.quad_index).tobytes())
+            if key not in built:
+                built[key] = quad_trees(quadratures[measure.level].points[measure.quad_index])
+            trees.append(built[key])
     return tuple(trees)
 
 

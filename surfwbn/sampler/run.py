@@ -2,23 +2,27 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
+import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from scipy.spatial import cKDTree
 
+from .._validate import random_generator
 from ..classes import ClassSpec, PointMeasures
 from ..density import DensityLike
 from ..pointcloud import PointSurface
-from ..surface import Surface
+from ..surface import Surface, flipped_edges
 from .config import SamplerConfig
 from .iteration import _separates_after, separate_close_pairs, step
 from .preparation import prepare
 from .problem import SampleResult, SamplerState, SamplingProblem, SeedLike
 from .start import initial_state
 
-__all__ = ["sample_surface", "finish_run", "result_from_state"]
+__all__ = ["sample_surface", "finish_run", "result_from_state", "SamplingWarning"]
 
 log = logging.getLogger(__name__)
 
@@ -30,7 +34,7 @@ def sample_surface(
     *,
     density: DensityLike | Sequence[DensityLike] = None,
     targets: PointMeasures | None = None,
-    seed: SeedLike = None,
+    seed: SeedLike = 0,
     callback: Callable[[SamplerState], None] | None = None,
 ) -> SampleResult:
     """Run the sampler to convergence (or ``config.iteration_cap``) on a surface.
@@ -45,8 +49,8 @@ def sample_surface(
         See :func:`prepare`.
     targets : PointMeasures, optional
         Discrete class measures instead of densities; see :func:`prepare`.
-    seed : None, int or numpy.random.Generator
-        Same seed, same output.
+    seed : None, int >= 0 or numpy.random.Generator
+        0 by default, so that the same call gives the same output; None draws a fresh seed.
     callback : callable, optional
         Called with the state after every iteration (progress bars, viewers).
 
@@ -55,7 +59,11 @@ def sample_surface(
     SampleResult
     """
     start = time.perf_counter()
-    problem = prepare(surface, counts, config, density=density, targets=targets)
+    random_generator(seed)  # a bad seed fails before the set-up
+    moved, origin = _centred(surface)
+    if origin is not None:
+        density, targets, callback = _moved_inputs(origin, density, targets, callback)
+    problem = prepare(moved, counts, config, density=density, targets=targets)
     state = initial_state(problem, seed)
     cap = problem.config.iteration_cap(problem.spec.n_classes)
     while state.iteration < cap and not state.converged:
@@ -70,13 +78,109 @@ def sample_surface(
         if callback is not None:
             callback(state)
     state, separated = finish_run(problem, state)
-    return result_from_state(
+    result = result_from_state(
         problem,
         state,
-        seed=seed if isinstance(seed, int) else None,
+        seed=None if seed is None or isinstance(seed, np.random.Generator) else int(seed),
         seconds=time.perf_counter() - start,
         separated=separated,
     )
+    if origin is not None:
+        result = dataclasses.replace(result, points=result.points + origin)
+    return _with_warnings(result, problem, state)
+
+
+class SamplingWarning(UserWarning):
+    """A run that finished but whose result is doubtful (a plan far from its marginals,
+    a mesh whose faces disagree on their orientation); the message says what to change."""
+
+
+# A mesh is moved to its bounding box's centre for the run when that lies farther from the
+# origin than this many bounding-box diagonals (nearer, the digits lost are too few to matter)
+_FAR = 10.0
+# The last plans may miss their marginals by this many times ``sinkhorn_tol`` before a warning
+_MARGINAL_SLACK = 10.0
+# Share of a mesh's interior edges that two faces run the same way before a warning
+_FLIPPED_SHARE = 0.01
+
+
+def _centred(surface: Surface | PointSurface) -> tuple[Surface | PointSurface, np.ndarray | None]:
+    # the surface moved to its centre when it lies far from the origin, and the offset that
+    # moves results back (None: used as it is); planar rectangles stay at the origin
+    if isinstance(surface, PointSurface):
+        low, high = surface.points.min(axis=0), surface.points.max(axis=0)
+        centre, extent = 0.5 * (low + high), float(np.linalg.norm(high - low))
+    elif surface.planar_extent is None:
+        centre, extent = surface.centre, surface.extent
+    else:
+        return surface, None
+    if np.abs(centre).max() <= _FAR * extent:
+        return surface, None
+    if isinstance(surface, PointSurface):
+        points = surface.points - centre
+        holes = surface.holes
+        if holes is not None:
+            holes = dataclasses.replace(holes, centres=holes.centres - centre)
+        return dataclasses.replace(surface, points=points, tree=cKDTree(points), holes=holes), centre
+    return dataclasses.replace(surface, vertices=surface.vertices - centre), centre
+
+
+def _moved_inputs(
+    origin: np.ndarray,
+    density: DensityLike | Sequence[DensityLike],
+    targets: PointMeasures | None,
+    callback: Callable[[SamplerState], None] | None,
+) -> tuple[object, PointMeasures | None, Callable[[SamplerState], None] | None]:
+    # what goes with a surface moved by -origin: callable densities and callbacks still see
+    # the input's coordinates, point targets move with the surface
+    def shifted(d: object) -> object:
+        return (lambda points: d(points + origin)) if callable(d) else d
+
+    density = type(density)(map(shifted, density)) if isinstance(density, (list, tuple)) else shifted(density)
+    if targets is not None:
+        targets = dataclasses.replace(targets, points=targets.points - origin)
+    if callback is not None:
+        inner = callback
+
+        def callback(state: SamplerState) -> None:
+            inner(
+                dataclasses.replace(
+                    state,
+                    points=state.points + origin,
+                    previous_points=None if state.previous_points is None else state.previous_points + origin,
+                    candidate_anchors=None,
+                )
+            )
+
+    return density, targets, callback
+
+
+def _with_warnings(result: SampleResult, problem: SamplingProblem, state: SamplerState) -> SampleResult:
+    # one SamplingWarning per doubt about the result, also kept in its settings
+    notes = []
+    tolerance = problem.config.sinkhorn_tol
+    if np.isfinite(state.marginal_error) and state.marginal_error > _MARGINAL_SLACK * tolerance:
+        notes.append(
+            f"the last transport plans miss their marginals by {state.marginal_error:.2g} "
+            f"(tolerance {tolerance:g}): raise eps (now {problem.config.eps:g}) or "
+            f"sinkhorn_max_iter (now {problem.config.sinkhorn_max_iter})"
+        )
+    surface = problem.surface
+    if isinstance(surface, Surface) and surface.planar_extent is None:
+        flipped, interior = flipped_edges(surface)
+        if interior and flipped > _FLIPPED_SHARE * interior:
+            notes.append(
+                f"the mesh looks inconsistently oriented: {flipped} of its {interior} interior edges "
+                "join faces that run it the same way (flipped faces); fix their orientation"
+            )
+    for note in notes:
+        warnings.warn(note, SamplingWarning, stacklevel=3)
+    if not notes and not isinstance(surface, Surface):
+        return result
+    extra = {"warnings": tuple(notes)}
+    if isinstance(surface, Surface):
+        extra.update(dropped_faces=surface.dropped_faces, dropped_area=surface.dropped_area)
+    return dataclasses.replace(result, **extra)
 
 
 def finish_run(problem: SamplingProblem, state: SamplerState) -> tuple[SamplerState, int]:
