@@ -508,8 +508,9 @@ def test_plan_skips_only_unchanged_inputs_with_their_output(tmp_path):
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "a.npz").write_text("")
     digest = {name: hashlib.sha256(name.encode()).hexdigest() for name in "abc"}
+    kept = {"output_bytes": 0, "output_sha256": hashlib.sha256(b"").hexdigest()}  # of the empty a.npz
     records = {
-        "a.npz": {"output": "a.npz", "sha256": digest["a"], "status": "done"},
+        "a.npz": {"output": "a.npz", "sha256": digest["a"], "status": "done", **kept},
         "b.npz": {"output": "b.npz", "sha256": digest["b"], "status": "done"},  # output gone
         "c.npz": {"output": "c.npz", "sha256": digest["a"], "status": "done"},  # input changed
     }
@@ -600,3 +601,82 @@ def test_terminated_batch_stops_its_cluster_and_says_so(tmp_path):
     records = _manifest_lines(out)
     assert 1 <= len(records) < 6
     assert all(load_samples(out / r["output"]).points.shape == (2000, 3) for r in records)
+
+
+def test_lock_file_is_gone_after_a_batch(first_batch, tmp_path):
+    assert not (first_batch["out"] / ".surfwbn-batch.lock").exists()
+    with output_folder(tmp_path / "out") as out:
+        assert (out / ".surfwbn-batch.lock").exists()
+    assert [p.name for p in (tmp_path / "out").iterdir()] == []
+
+
+def test_truncated_output_is_sampled_again_to_the_same_bytes(first_batch, tmp_path):
+    out = tmp_path / "out"
+    shutil.copytree(first_batch["out"], out)
+    box = out / "solids" / "box.npz"
+    complete = box.read_bytes()
+    box.write_bytes(complete[:100])
+    status, stdout, _ = _run_quietly(_args(first_batch["pattern"], out, "--workers", "1", quiet=False))
+    total = len(first_batch["meshes"]) + 1
+    assert f"{total} shapes: 1 done, {total - 1} skipped" in stdout and status == 1
+    assert box.read_bytes() == complete  # resampled, to the bytes of the first run
+    record = read_manifest(out / "manifest.jsonl")["solids/box.npz"]
+    assert record["output_bytes"] == len(complete)
+    assert record["output_sha256"] == hashlib.sha256(complete).hexdigest()
+
+
+def test_an_output_name_too_long_fails_alone_and_long_legal_names_work(tmp_path):
+    import trimesh
+
+    meshes, out = tmp_path / "meshes", tmp_path / "out"
+    meshes.mkdir()
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    long_legal = "a" * 240 + ".obj"  # its output name is 244 characters, legal
+    too_long = "b" * 252 + ".x"  # 254 characters; its output name would be 256
+    for name in ("sphere.obj", long_legal, too_long):
+        (meshes / name).write_text(sphere.export(file_type="obj"))
+    status, stdout, stderr = _run_quietly(_args(meshes / "*", out, "--workers", "1", quiet=False))
+    assert status == 1 and "3 shapes: 2 done, 0 skipped, 1 failed" in stdout
+    records = read_manifest(out / "manifest.jsonl")
+    failed = records["b" * 252 + ".npz"]
+    assert failed["status"] == "failed" and "file name is 256 bytes long" in failed["error"]
+    assert load_samples(out / "sphere.npz").points.shape == (N, 3)
+    assert load_samples(out / long_legal.replace(".obj", ".npz")).points.shape == (N, 3)
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no lock, no temporaries
+    # the rerun skips the done ones and the failed one, and aborts nothing
+    status, stdout, _ = _run_quietly(_args(meshes / "*", out, "--workers", "1", quiet=False))
+    assert "3 shapes: 0 done, 3 skipped" in stdout
+
+
+def test_two_classes_and_geodesic_metric_reach_every_shape(tmp_path):
+    import trimesh
+
+    (tmp_path / "in").mkdir()
+    trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "in" / "ball.obj")
+    out = tmp_path / "out"
+    argv = _args(tmp_path / "in" / "*.obj", out, "--workers", "1", "--metric", "geodesic", n=0, max_iter=4)
+    argv[argv.index("-n") + 1] = "30,20"
+    status, _, stderr = _run_quietly(argv)
+    assert status == 0, stderr
+    (record,) = _manifest_lines(out)
+    assert record["status"] == "done" and record["points"] == 50
+    assert record["settings"]["n"] == [30, 20] and record["settings"]["metric"] == "geodesic"
+    samples = load_samples(out / "ball.npz")
+    assert np.bincount(samples.classes).tolist() == [30, 20]
+    assert samples.settings["metric"] == "geodesic"
+    assert distance_to_mesh(load_surface(tmp_path / "in" / "ball.obj"), samples.points).max() < 1e-9
+    # resuming with one class, or the other metric, is refused by the manifest's settings
+    assert main(_args(tmp_path / "in" / "*.obj", out, "--workers", "1", n=50, max_iter=4)) == 1
+
+
+def test_batch_settings_take_classes_and_record_the_iteration_cap():
+    from surfwbn.sampler import SamplerConfig
+
+    one, two = BatchSettings(n=100), BatchSettings(n=[60, 40])
+    assert (one.total, one.n_classes, two.total, two.n_classes, two.n) == (100, 1, 100, 2, (60, 40))
+    assert one.as_dict()["max_iter"] == SamplerConfig().iteration_cap(1)
+    assert two.as_dict()["max_iter"] == SamplerConfig().iteration_cap(2) and two.as_dict()["n"] == [60, 40]
+    with pytest.raises(ValueError, match=r"^n must be a positive integer, got 0$"):
+        BatchSettings(n=(60, 0))
+    with pytest.raises(ValueError, match=r"^n must be a positive integer or one per class, got none$"):
+        BatchSettings(n=())

@@ -45,21 +45,42 @@ def _remove_partial_files(out_dir: Path) -> int:
     return removed
 
 
+def _take_lock(lock_path: Path, out_dir: Path):
+    # an exclusive lock on the lock file; the file is removed when the batch ends, so the lock
+    # taken must be on the file that is still there under that name (else try the new one)
+    import fcntl
+
+    for _ in range(10):
+        lock = open(lock_path, "a")
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.close()
+            raise OSError(f"another batch is writing to {out_dir}") from None
+        try:
+            current = os.stat(lock_path).st_ino
+        except FileNotFoundError:
+            current = None
+        if current == os.fstat(lock.fileno()).st_ino:
+            return lock
+        lock.close()
+    raise OSError(f"could not lock {out_dir}: its lock file keeps changing")
+
+
 @contextmanager
 def output_folder(out_dir: str | os.PathLike) -> Iterator[Path]:
     """Create (if needed) and hold the output folder for one run of a batch.
 
-    While the block runs the folder is locked against a second batch, the temporary files a
-    killed run left are removed first, and a folder this call created is removed again if
-    the block fails before anything is written into it.
+    While the block runs the folder is locked against a second batch (through a hidden lock
+    file, removed at the end), the temporary files a killed run left are removed first, and
+    a folder this call created is removed again if the block fails before anything is
+    written into it.
 
     Raises
     ------
     OSError
         If the folder cannot be created, or another batch holds it.
     """
-    import fcntl
-
     out_dir = check_output_folder(out_dir)
     created = not out_dir.exists()
     try:
@@ -67,12 +88,8 @@ def output_folder(out_dir: str | os.PathLike) -> Iterator[Path]:
     except OSError as error:
         raise OSError(f"cannot create output folder {out_dir}: {error.strerror or error}") from None
     lock_path = out_dir / _LOCK_NAME
-    lock = open(lock_path, "a")
+    lock = _take_lock(lock_path, out_dir)
     try:
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise OSError(f"another batch is writing to {out_dir}") from None
         removed = _remove_partial_files(out_dir)
         if removed:
             log.info("removed %d temporary files left by an earlier run in %s", removed, out_dir)
@@ -84,4 +101,6 @@ def output_folder(out_dir: str | os.PathLike) -> Iterator[Path]:
                 out_dir.rmdir()
             raise
     finally:
+        # removed while still held: a batch that opened the old file finds it gone and retries
+        lock_path.unlink(missing_ok=True)
         lock.close()

@@ -30,6 +30,7 @@ __all__ = [
     "open_manifest",
     "check_settings",
     "plan_batch",
+    "output_matches",
     "shape_record",
 ]
 
@@ -225,7 +226,9 @@ def plan_batch(
     """Split the shapes into those to sample and those the manifest already holds.
 
     A shape is skipped when its record has the input's current SHA-256 and either status
-    ``done`` with the output file present, or status ``failed`` (unless ``retry_failed``).
+    ``done`` with the output file of the size and SHA-256 the record gives
+    (:func:`output_matches`: a truncated or altered output is sampled again), or status
+    ``failed`` (unless ``retry_failed``).
     The records' settings are assumed checked (:func:`check_settings`).
 
     Parameters
@@ -252,7 +255,7 @@ def plan_batch(
             digest = None  # the worker reports why it cannot be read
         record = records.get(output)
         if record is not None and digest is not None and record.get("sha256") == digest:
-            if record.get("status") == "done" and (out_dir / output).is_file():
+            if record.get("status") == "done" and output_matches(out_dir / output, record):
                 skipped.append(dict(record))
                 continue
             if record.get("status") == "failed" and not retry_failed:
@@ -262,9 +265,33 @@ def plan_batch(
     return BatchPlan(todo=tuple(todo), skipped=tuple(skipped))
 
 
-def shape_record(task: ShapeTask, samples: ShapeSamples, settings: BatchSettings) -> dict:
-    """The manifest line of one shape: what was sampled, how, by whom and how well."""
+def output_matches(path: str | os.PathLike, record: Mapping) -> bool:
+    """Whether ``path`` is the output ``record`` describes: its ``output_bytes`` and ``output_sha256``.
+
+    A record without them (or an unreadable file) does not match, so the shape is sampled again.
+    """
+    size, digest = record.get("output_bytes"), record.get("output_sha256")
+    if size is None or digest is None:
+        return False
+    try:
+        return os.stat(path).st_size == size and file_sha256(path) == digest
+    except OSError:
+        return False
+
+
+def shape_record(
+    task: ShapeTask, samples: ShapeSamples, settings: BatchSettings, output_file: Path | None = None
+) -> dict:
+    """The manifest line of one shape: what was sampled, how, by whom and how well.
+
+    ``output_file`` is the written output, whose size and SHA-256 the record keeps
+    (``output_bytes``, ``output_sha256``; None for a failed shape) so that a rerun can tell a
+    complete output from a damaged one.
+    """
+    written = output_file is not None and samples.error is None
     return {
+        "output_bytes": os.stat(output_file).st_size if written else None,
+        "output_sha256": file_sha256(output_file) if written else None,
         "input": str(task.source),
         "sha256": task.sha256,
         "output": task.output,

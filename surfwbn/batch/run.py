@@ -10,12 +10,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._atomic import check_destination
 from ..io import save_samples
 from .client import dask_client
 from .lock import output_folder
 from .manifest import (
     MANIFEST_NAME,
     BatchPlan,
+    ShapeTask,
     check_settings,
     find_shapes,
     open_manifest,
@@ -99,42 +101,36 @@ def run_batch(
     out_dir = Path(out_dir)
     manifest = out_dir / MANIFEST_NAME
     start = time.perf_counter()
+    # an output that cannot be written (a name too long for the file system) fails at once,
+    # without sampling; the others are submitted
+    refused = {task: _unwritable(out_dir / task.output) for task in plan.todo}
     pending = {
-        client.submit(sample_shape, str(task.source), settings, pure=False): task for task in plan.todo
+        client.submit(sample_shape, str(task.source), settings, pure=False): task
+        for task in plan.todo
+        if refused[task] is None
     }
     done = failed = 0
     try:
         with open(manifest, "a", encoding="utf-8") as lines:
-            for future in as_completed(list(pending)):
-                task = pending.pop(future)
-                try:
-                    samples = future.result()
-                except Exception as error:  # the worker died or the task was lost
-                    samples = ShapeSamples.failure(f"the task was lost: {one_line(error)}")
-                future.release()
-                if samples.error is None and len(samples.points) != settings.n:
-                    samples = dataclasses.replace(
-                        samples, error=f"{len(samples.points)} samples instead of {settings.n}"
-                    )
-                if samples.error is None:
-                    target = out_dir / task.output
-                    target.parent.mkdir(parents=True, exist_ok=True)
-                    save_samples(
-                        target,
-                        samples.points,
-                        samples.normals,
-                        samples.face_index,
-                        settings=samples.file_settings,
-                    )
-                    done += 1
-                else:
-                    failed += 1
-                record = shape_record(task, samples, settings)
-                lines.write(json.dumps(record, sort_keys=True) + "\n")
+
+            def record(task: ShapeTask, samples: ShapeSamples) -> None:
+                written = out_dir / task.output if samples.error is None else None
+                entry = shape_record(task, samples, settings, written)
+                lines.write(json.dumps(entry, sort_keys=True) + "\n")
                 lines.flush()
                 os.fsync(lines.fileno())
                 if callback is not None:
-                    callback(record)
+                    callback(entry)
+
+            for task, error in refused.items():
+                if error is not None:
+                    record(task, ShapeSamples.failure(error))
+                    failed += 1
+            for future in as_completed(list(pending)):
+                task = pending.pop(future)
+                samples = _write_output(out_dir / task.output, _result(future), settings)
+                done, failed = (done + 1, failed) if samples.error is None else (done, failed + 1)
+                record(task, samples)
     finally:
         for future in pending:
             future.cancel()
@@ -147,6 +143,49 @@ def run_batch(
         seconds=seconds,
         skipped_failed=plan.skipped_failed,
     )
+
+
+def _unwritable(target: Path) -> str | None:
+    # why the output of a shape cannot be written, or None when it can
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        check_destination(target, "output")
+    except OSError as error:
+        return one_line(error)
+    return None
+
+
+def _result(future) -> ShapeSamples:
+    # the samples of a finished task; a worker that died or a lost task is a failure too
+    try:
+        samples = future.result()
+    except Exception as error:
+        samples = ShapeSamples.failure(f"the task was lost: {one_line(error)}")
+    future.release()
+    return samples
+
+
+def _write_output(target: Path, samples: ShapeSamples, settings: BatchSettings) -> ShapeSamples:
+    # write the samples of one shape; whatever stops it (a full disk, a refused name) makes the
+    # shape a failure, recorded, and the batch goes on
+    if samples.error is None and len(samples.points) != settings.total:
+        return dataclasses.replace(
+            samples, error=f"{len(samples.points)} samples instead of {settings.total}"
+        )
+    if samples.error is not None:
+        return samples
+    try:
+        save_samples(
+            target,
+            samples.points,
+            samples.normals,
+            samples.face_index,
+            classes=samples.classes,
+            settings=samples.file_settings,
+        )
+    except Exception as error:  # one output that cannot be written must not stop the batch
+        return dataclasses.replace(samples, error=f"could not write the output: {one_line(error)}")
+    return samples
 
 
 def sample_batch(

@@ -44,6 +44,8 @@ class ShapeSamples:
         Address of the Dask worker that ran it.
     error : str or None
         One-line message when the shape failed.
+    classes : (n,) int array or None
+        Class of each sample with several classes; None with one (or on failure).
     """
 
     points: np.ndarray | None
@@ -56,6 +58,7 @@ class ShapeSamples:
     cpu_seconds: float = 0.0
     worker: str | None = None
     error: str | None = None
+    classes: np.ndarray | None = None
 
     @classmethod
     def failure(
@@ -158,13 +161,14 @@ def sample_shape(source: str | os.PathLike, settings: BatchSettings) -> ShapeSam
         "converged": result.converged,
         "energy": float(result.energy_history[-1]),
     }
-    file_settings = dict(result.settings(), source=str(source), normalize=settings.normalize)
+    file_settings = dict(result.settings(), source=os.path.realpath(source), normalize=settings.normalize)
     if normalization is not None:
         file_settings.update(normalize_center=normalization["center"], normalize_scale=normalization["scale"])
     return ShapeSamples(
         points=result.points,
         normals=result.normals,
         face_index=result.face_index,
+        classes=result.classes if settings.n_classes > 1 else None,
         quality=quality,
         normalization=normalization,
         file_settings=file_settings,
