@@ -1,25 +1,28 @@
-"""The public entry point: sample a surface given as a :class:`Surface` or a mesh file."""
+"""The public entry point: sample a surface given as a :class:`Surface`, a file or another library's mesh."""
 
 from __future__ import annotations
 
 import dataclasses
 import os
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
+from pathlib import Path
 
 import numpy as np
 
+from ._progress import IterationBar, stage, stage_lines
+from ._validate import random_generator
 from .classes import ClassSpec, PointMeasures, class_spec
+from .convert import as_surface
 from .density import DensityLike, darkness_density
-from .io import load_surface, read_image
-from .pointcloud import PointSurface
-from .sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
-from .surface import Surface
+from .io import read_image
+from .sampler import QUALITIES, SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
 
 __all__ = ["sample", "image_density"]
 
 
 def sample(
-    surface: Surface | PointSurface | str | os.PathLike,
+    surface: object,
     n: int | Sequence[int] | ClassSpec,
     *,
     combos: str | Sequence[Sequence[int]] = "union",
@@ -28,18 +31,23 @@ def sample(
     density: DensityLike | Sequence[DensityLike] = None,
     targets: PointMeasures | None = None,
     config: SamplerConfig | None = None,
-    seed: SeedLike = None,
+    quality: str | None = None,
+    seed: SeedLike = 0,
     callback: Callable[[SamplerState], None] | None = None,
+    progress: bool = False,
     **settings: float | int,
 ) -> SampleResult:
     """Put exactly ``n`` blue-noise samples on a surface, in one or several classes.
 
     Parameters
     ----------
-    surface : Surface, PointSurface, str or path-like
+    surface : Surface, PointSurface, path, mesh or point cloud object, or arrays
         A surface (a mesh, or a point cloud from
-        :func:`~surfwbn.pointcloud.make_point_surface`), or the path of a mesh file (OBJ, PLY,
-        STL, OFF, GLB) or a point cloud file (PLY or OBJ without faces, PCD, XYZ).
+        :func:`~surfwbn.pointcloud.make_point_surface`); the path of a mesh file (OBJ, PLY,
+        STL, OFF, GLB) or a point cloud file (PLY or OBJ without faces, PCD, XYZ); a
+        trimesh, Open3D (legacy or tensor) or PyVista mesh or point cloud; a pair ``(V, F)``
+        of vertices and integer faces or ``(points, normals)``; an (n, 3) array of points or
+        an (n, 6) one of points and normals. See :func:`surfwbn.convert.as_surface`.
     n : int, sequence of int or ClassSpec
         Number of samples, or samples per class: each class and the union of the
         combined classes are blue noise at once (Qin et al. 2017, Section 3.2). A
@@ -64,10 +72,17 @@ def sample(
         fitted to ``targets.masses[c]`` and the union to their mean.
     config : SamplerConfig, optional
         Sampler settings; defaults to ``SamplerConfig()``.
-    seed : None, int or numpy.random.Generator
-        Same seed, same output.
+    quality : {"default", "fast"}, optional
+        A named preset instead of ``config`` (:data:`surfwbn.sampler.QUALITIES`): ``"fast"``
+        is :data:`~surfwbn.sampler.FAST_CONFIG`, fewer iterations on a coarser quadrature.
+    seed : None, int >= 0 or numpy.random.Generator
+        0 by default, so that the same call gives the same output; None draws a fresh seed.
     callback : callable, optional
         Called with the :class:`~surfwbn.sampler.SamplerState` after each iteration.
+    progress : bool
+        Show the run on stderr: a line per set-up stage (reading, quadrature, feature
+        lines, ...) and a tqdm bar over the iterations. Off by default: the library writes
+        nothing; the stages are INFO records of the logger ``surfwbn.progress`` either way.
     **settings
         Overrides of single ``SamplerConfig`` fields, e.g. ``eps=0.2, max_iter=60``.
 
@@ -91,17 +106,39 @@ def sample(
         if isinstance(n, ClassSpec)
         else class_spec(n, combos=combos, weights=weights, random_weights=random_weights)
     )
+    if quality is not None:
+        if config is not None:
+            raise TypeError("give either config or quality, not both")
+        if quality not in QUALITIES:
+            raise ValueError(f"quality must be one of {', '.join(map(repr, QUALITIES))}, got {quality!r}")
+        config = QUALITIES[quality]
     config = config or SamplerConfig()
     if settings:
         unknown = sorted(set(settings) - {field.name for field in dataclasses.fields(SamplerConfig)})
         if unknown:
             raise TypeError(f"unknown sampler setting(s): {', '.join(unknown)}")
         config = dataclasses.replace(config, **settings)
-    if not isinstance(surface, (Surface, PointSurface)):
-        surface = load_surface(surface)
-    return sample_surface(
-        surface, spec, config, density=density, targets=targets, seed=seed, callback=callback
-    )
+    random_generator(seed)  # a bad seed fails before the surface is read
+    source = str(Path(surface).resolve()) if isinstance(surface, (str, os.PathLike)) else None
+    cap = config.iteration_cap(spec.n_classes)
+    # live lines, on a terminal or not (a notebook's stderr is none); the errors are exceptions
+    with stage_lines(enabled=progress, live=True), IterationBar(cap, quiet=not progress) as bar:
+        with stage(f"reading {surface}") if source is not None else nullcontext():
+            surface = as_surface(surface)
+        result = sample_surface(
+            surface, spec, config, density=density, targets=targets, seed=seed, callback=_chain(bar, callback)
+        )
+    return result if source is None else dataclasses.replace(result, source=source)
+
+
+def _chain(bar: IterationBar, callback: Callable[[SamplerState], None] | None):
+    # the sampler's callback: the bar's update (a no-op when quiet), then the user's
+    def both(state: SamplerState) -> None:
+        bar.update(state)
+        if callback is not None:
+            callback(state)
+
+    return callback if bar.quiet else both
 
 
 def image_density(path: str | os.PathLike) -> Callable[[np.ndarray], np.ndarray]:

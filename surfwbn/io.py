@@ -9,7 +9,12 @@ PLY or mesh file without faces (trimesh; PLY normals ``nx ny nz`` are kept), fro
 - ``.ply``: binary little-endian vertices with ``x y z`` (double), ``nx ny nz`` (float),
   ``face_index`` (int) and optionally ``class`` (int); settings in a header comment;
 - ``.xyz``: text, one ``x y z nx ny nz`` line per sample;
-- ``.csv``: text with a header ``x,y,z,nx,ny,nz,face_index[,class]``.
+- ``.csv``: text with a header ``x,y,z,nx,ny,nz,face_index[,class]``;
+- ``.pcd``: binary PCD with fields ``x y z normal_x normal_y normal_z`` (float, the PCD
+  convention that Open3D's legacy reader needs), ``face_index`` and optionally ``class``
+  (int); settings in a header comment;
+- ``.vtp``: VTK XML PolyData of vertex cells with point data ``Normals``, ``face_index``
+  and optionally ``class``; settings in an XML comment.
 
 Every write goes to a temporary file in the target folder, renamed into place only when
 complete, so a failed run never leaves a partial file.
@@ -17,20 +22,23 @@ complete, so a failed run never leaves a partial file.
 
 from __future__ import annotations
 
+import base64
 import json
 import os
 from collections.abc import Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ._atomic import atomic_write
+from ._atomic import atomic_write, check_destination
 from .pointcloud import PointSurface, make_point_surface
 from .surface import Surface, make_surface
 
 __all__ = [
     "MESH_SUFFIXES",
+    "VTK_SUFFIXES",
     "POINT_SUFFIXES",
     "load_point_surface",
     "save_mesh",
@@ -52,8 +60,10 @@ __all__ = [
 ]
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")
+#: Read through PyVista (the ``viewer`` extra): legacy VTK and VTK XML PolyData.
+VTK_SUFFIXES = (".vtk", ".vtp")
 POINT_SUFFIXES = (".ply", ".pcd", ".xyz", ".obj", ".off")
-SAMPLE_SUFFIXES = (".npz", ".ply", ".xyz", ".csv")
+SAMPLE_SUFFIXES = (".npz", ".ply", ".xyz", ".csv", ".pcd", ".vtp")
 
 
 def bundled_mesh_path() -> Path:
@@ -102,6 +112,57 @@ def _read_points(path: Path, suffix: str) -> tuple[np.ndarray, np.ndarray | None
     return points, (np.asarray(cloud.normals, dtype=np.float64) if cloud.has_normals() else None)
 
 
+@contextmanager
+def _quiet_vtk(pyvista):
+    # VTK's messages off, and pyvista's copies of them (warnings, and records on the root logger,
+    # which would also give the root logger a stderr handler for good): the error raised says it
+    import logging
+    import warnings
+
+    root = logging.getLogger()
+    placeholder, drop = logging.NullHandler(), lambda record: False
+    root.addHandler(placeholder)
+    root.addFilter(drop)
+    try:
+        with pyvista.vtk_verbosity("off"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        root.removeFilter(drop)
+        root.removeHandler(placeholder)
+
+
+def _load_vtk(path: Path, *, points: bool) -> Surface | PointSurface:
+    # a .vtk or .vtp file through pyvista.read and the PolyData conversion of as_surface: its
+    # polygons (triangulated) as a mesh, or its points (with point data Normals) as a cloud
+    try:
+        import pyvista
+    except ImportError:
+        raise ValueError(
+            f"{path}: reading {path.suffix.lower()} files needs pyvista (pip install 'surfwbn[viewer]')"
+        ) from None
+    from .convert import as_surface
+
+    with path.open("rb") as file:
+        head = file.read(64).lstrip()
+    if not head.startswith((b"# vtk DataFile", b"<?xml", b"<VTKFile")):
+        # checked here: VTK's own reader logs a page of errors on stderr before it fails
+        raise ValueError(f"{path}: not a VTK file (no '# vtk DataFile' or XML header)")
+    try:
+        with _quiet_vtk(pyvista):
+            data = pyvista.read(path)
+        if not isinstance(data, pyvista.PolyData) and hasattr(data, "extract_surface"):
+            data = data.extract_surface(algorithm="dataset_surface")  # a grid: its outer faces
+    except Exception as error:  # VTK's readers raise many types for malformed files
+        raise ValueError(f"{path}: could not read a VTK file ({type(error).__name__}: {error})") from None
+    if not isinstance(data, pyvista.PolyData) or data.n_points == 0:
+        raise ValueError(f"{path}: the file has neither faces nor points")
+    try:
+        return as_surface(data, points=points)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{path}: {error}") from None
+
+
 def load_point_surface(path: str | os.PathLike) -> PointSurface:
     """Read a point cloud (or a mesh's vertices) into a :class:`~surfwbn.pointcloud.PointSurface`.
 
@@ -130,10 +191,12 @@ def load_point_surface(path: str | os.PathLike) -> PointSurface:
     path = Path(path)
     _readable_file(path, "point cloud file")
     suffix = path.suffix.lower()
+    if suffix in VTK_SUFFIXES:
+        return _load_vtk(path, points=True)
     if suffix not in POINT_SUFFIXES + MESH_SUFFIXES:
         raise ValueError(
             f"{path}: unsupported point cloud format {suffix!r} "
-            f"(expected one of {', '.join(sorted(set(POINT_SUFFIXES + MESH_SUFFIXES)))})"
+            f"(expected one of {', '.join(sorted(set(POINT_SUFFIXES + MESH_SUFFIXES + VTK_SUFFIXES)))})"
         )
     normals = None
     if suffix in (".pcd", ".xyz"):
@@ -150,11 +213,7 @@ def load_point_surface(path: str | os.PathLike) -> PointSurface:
                 raise ValueError(f"{path}: {error}") from None
         else:
             points = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64)
-            vertex = getattr(loaded, "metadata", {}).get("_ply_raw", {}).get("vertex", {}).get("data")
-            if vertex is not None and vertex.dtype.names and {"nx", "ny", "nz"} <= set(vertex.dtype.names):
-                normals = np.column_stack(
-                    [np.asarray(vertex[f"n{a}"], dtype=np.float64).ravel() for a in "xyz"]
-                )
+            normals = ply_normals(loaded)
     if len(points) == 0:
         raise ValueError(f"{path}: the file has neither faces nor points")
     try:
@@ -172,8 +231,29 @@ def _load_trimesh(path: Path, trimesh):
                 return trimesh.PointCloud(np.vstack([np.asarray(c.vertices) for c in clouds]))
             loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as error:  # trimesh raises many types for malformed files
-        raise ValueError(f"{path}: could not read a mesh ({type(error).__name__}: {error})") from None
+        problem = _face_index_problem(path, error) if isinstance(error, IndexError) else None
+        raise ValueError(
+            f"{path}: {problem or f'could not read a mesh ({type(error).__name__}: {error})'}"
+        ) from None
     return loaded
+
+
+def _face_index_problem(path: Path, error: IndexError) -> str | None:
+    # trimesh's "index i is out of bounds for axis 0 with size n" (a face naming a vertex the
+    # file does not have), in the file's own numbering; None for another index error
+    import re
+
+    found = re.search(r"index (-?\d+) is out of bounds for axis \d+ with size (\d+)", str(error))
+    if found is None:
+        return None
+    index, size = int(found.group(1)), int(found.group(2))
+    if path.suffix.lower() == ".obj":  # 1-based, negative counting back from the last vertex
+        shown = index + 1 if index >= 0 else index
+        return (
+            f"a face refers to vertex {shown}, but the file has {size} vertices "
+            f"(OBJ face indices lie in 1..{size}, or -{size}..-1 counting from the end)"
+        )
+    return f"a face refers to vertex {index}, but the file has {size} vertices (indices 0..{size - 1})"
 
 
 def load_surface(path: str | os.PathLike, *, points: bool = False) -> Surface | PointSurface:
@@ -182,8 +262,9 @@ def load_surface(path: str | os.PathLike, *, points: bool = False) -> Surface | 
     Parameters
     ----------
     path : str or path-like
-        An OBJ, PLY, STL, OFF or GLB mesh (scenes are merged into one mesh); a PLY, OBJ
-        or OFF file without faces, a PCD or an XYZ file is read as a point cloud
+        An OBJ, PLY, STL, OFF or GLB mesh (scenes are merged into one mesh), or a VTK
+        ``.vtk``/``.vtp`` PolyData through PyVista (the ``viewer`` extra); a PLY, OBJ, OFF,
+        VTK file without faces, a PCD or an XYZ file is read as a point cloud
         (:func:`load_point_surface`).
     points : bool
         Read the file as a point cloud even if it has faces (its vertices, with the
@@ -207,12 +288,14 @@ def load_surface(path: str | os.PathLike, *, points: bool = False) -> Surface | 
     path = Path(path)
     _readable_file(path, "mesh file")
     suffix = path.suffix.lower()
+    if suffix in VTK_SUFFIXES:
+        return _load_vtk(path, points=points)
     if points or suffix in (".pcd", ".xyz"):
         return load_point_surface(path)
     if suffix not in MESH_SUFFIXES:
         raise ValueError(
             f"{path}: unsupported mesh format {suffix!r} (expected one of "
-            f"{', '.join(MESH_SUFFIXES + ('.pcd', '.xyz'))})"
+            f"{', '.join(MESH_SUFFIXES + VTK_SUFFIXES + ('.pcd', '.xyz'))})"
         )
     loaded = _load_trimesh(path, trimesh)
     faces = getattr(loaded, "faces", None)
@@ -319,16 +402,9 @@ def read_image(path: str | os.PathLike, *, what: str = "image") -> np.ndarray:
     return np.clip(pixels[..., :3], 0.0, 1.0)
 
 
-def _check_writable(path: Path) -> Path:
-    # the folder exists and is writable, and the path is not itself a folder
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise FileNotFoundError(f"output folder does not exist: {folder}")
-    if path.is_dir():
-        raise ValueError(f"output path is a folder: {path}")
-    if not os.access(folder, os.W_OK):
-        raise PermissionError(f"output folder is not writable: {folder}")
-    return path
+def _check_writable(path: Path, what: str = "output") -> Path:
+    # the folder exists and takes a new file, the name fits, and the path is not a folder
+    return check_destination(path, what)
 
 
 def check_output_path(path: str | os.PathLike) -> Path:
@@ -383,6 +459,83 @@ def _write_ply(handle, columns: Mapping[str, np.ndarray], comment: str) -> None:
     handle.write(table.tobytes())
 
 
+def _write_pcd(
+    handle, points: np.ndarray, normals: np.ndarray, faces: np.ndarray, classes, comment: str
+) -> None:
+    # binary PCD v0.7; float32 positions and normals, as PCL writes them and Open3D reads them
+    columns = {a: points[:, i].astype(np.float32) for i, a in enumerate("xyz")}
+    columns.update({f"normal_{a}": normals[:, i].astype(np.float32) for i, a in enumerate("xyz")})
+    columns["face_index"] = faces
+    if classes is not None:
+        columns["class"] = np.asarray(classes, dtype=np.int32)
+    header = [
+        "# .PCD v0.7 - Point Cloud Data file format",
+        f"# {comment}",
+        "VERSION 0.7",
+        "FIELDS " + " ".join(columns),
+        "SIZE " + " ".join("4" for _ in columns),
+        "TYPE " + " ".join("F" if array.dtype.kind == "f" else "I" for array in columns.values()),
+        "COUNT " + " ".join("1" for _ in columns),
+        f"WIDTH {len(points)}",
+        "HEIGHT 1",
+        "VIEWPOINT 0 0 0 1 0 0 0",
+        f"POINTS {len(points)}",
+        "DATA binary",
+    ]
+    handle.write(("\n".join(header) + "\n").encode("ascii"))
+    record = np.dtype([(name, array.dtype.newbyteorder("<")) for name, array in columns.items()])
+    table = np.empty(len(points), dtype=record)
+    for name, array in columns.items():
+        table[name] = array
+    handle.write(table.tobytes())
+
+
+_VTK_TYPES = {"f8": "Float64", "f4": "Float32", "i4": "Int32", "i8": "Int64"}
+
+
+def _vtk_array(array: np.ndarray, name: str | None = None) -> str:
+    # one inline binary DataArray: base64 of its byte count (UInt64) then the little-endian data
+    array = np.ascontiguousarray(array, dtype=array.dtype.newbyteorder("<"))
+    data = base64.b64encode(np.uint64(array.nbytes).tobytes() + array.tobytes()).decode("ascii")
+    components = f' NumberOfComponents="{array.shape[1]}"' if array.ndim == 2 else ""
+    label = f' Name="{name}"' if name else ""
+    kind = _VTK_TYPES[f"{array.dtype.kind}{array.dtype.itemsize}"]
+    return f'<DataArray type="{kind}"{label}{components} format="binary">{data}</DataArray>'
+
+
+def _write_vtp(
+    handle, points: np.ndarray, normals: np.ndarray, faces: np.ndarray, classes, comment: str
+) -> None:
+    # VTK XML PolyData, one vertex cell per sample; "--" may not appear in an XML comment, and
+    # in JSON it can only be inside a string, where the escape reads back the same
+    n = len(points)
+    point_data = {"Normals": normals, "face_index": faces}
+    if classes is not None:
+        point_data["class"] = np.asarray(classes, dtype=np.int32)
+    lines = [
+        '<?xml version="1.0"?>',
+        "<!-- " + comment.replace("--", "-\\u002d") + " -->",
+        '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">',
+        "<PolyData>",
+        f'<Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" '
+        'NumberOfPolys="0">',
+        '<PointData Normals="Normals">',
+        *(_vtk_array(array, name) for name, array in point_data.items()),
+        "</PointData>",
+        "<Points>",
+        _vtk_array(points),
+        "</Points>",
+        "<Verts>",
+        _vtk_array(np.arange(n, dtype=np.int64), "connectivity"),
+        _vtk_array(np.arange(1, n + 1, dtype=np.int64), "offsets"),
+        "</Verts>",
+        "</Piece>",
+        "</PolyData>",
+        "</VTKFile>",
+    ]
+    handle.write(("\n".join(lines) + "\n").encode("ascii"))
+
+
 def save_samples(
     path: str | os.PathLike,
     points: np.ndarray,
@@ -397,7 +550,7 @@ def save_samples(
     Parameters
     ----------
     path : str or path-like
-        Target file: ``.npz``, ``.ply``, ``.xyz`` or ``.csv``.
+        Target file: ``.npz``, ``.ply``, ``.xyz``, ``.csv``, ``.pcd`` or ``.vtp``.
     points : (n, 3) float array
     normals : (n, 3) float array
     face_index : (n,) int array, optional
@@ -405,7 +558,7 @@ def save_samples(
     classes : (n,) int array, optional
         Class of each sample.
     settings : mapping, optional
-        Parameters of the run, stored in ``.npz`` and ``.ply`` files.
+        Parameters of the run, stored in ``.npz``, ``.ply``, ``.pcd`` and ``.vtp`` files.
 
     Returns
     -------
@@ -432,6 +585,9 @@ def save_samples(
             if classes is not None:
                 columns["class"] = np.asarray(classes, dtype=np.int32)
             _write_ply(handle, columns, "surfwbn " + settings_json)
+        elif suffix in (".pcd", ".vtp"):
+            writer = _write_pcd if suffix == ".pcd" else _write_vtp
+            writer(handle, points, normals, faces, classes, "surfwbn " + settings_json)
         elif suffix == ".xyz":
             np.savetxt(handle, np.column_stack([points, normals]), fmt="%.17g")
         else:  # .csv
@@ -455,12 +611,32 @@ def _read_ply_vertices(path: Path) -> tuple[dict[str, np.ndarray], str]:
     header = head.split(b"end_header", 1)[0].decode("ascii", errors="replace")
     comment = " ".join(line[8:] for line in header.splitlines() if line.startswith("comment "))
     loaded = trimesh.load(path, process=False)
+    properties = ply_vertex_properties(loaded)
+    if properties is None:
+        return {"points": np.asarray(loaded.vertices)}, comment
+    return properties, comment
+
+
+def ply_vertex_properties(loaded: object) -> dict[str, np.ndarray] | None:
+    """The per-vertex properties of a PLY file as trimesh read it (``x``, ``nx``, ``class``, ...).
+
+    trimesh keeps them in ``metadata['_ply_raw']``: a structured array for a binary file, a
+    dict of arrays for an ASCII one. None where the object came from no PLY file.
+    """
     vertex = getattr(loaded, "metadata", {}).get("_ply_raw", {}).get("vertex", {}).get("data")
     if vertex is None:
-        return {"points": np.asarray(loaded.vertices)}, comment
+        return None
     if isinstance(vertex, Mapping):  # ASCII PLY: one array per property
-        return {name: np.asarray(values).ravel() for name, values in vertex.items()}, comment
-    return {name: np.asarray(vertex[name]) for name in vertex.dtype.names}, comment
+        return {name: np.asarray(values).ravel() for name, values in vertex.items()}
+    return {name: np.asarray(vertex[name]).ravel() for name in vertex.dtype.names}
+
+
+def ply_normals(loaded: object) -> np.ndarray | None:
+    """The (n, 3) vertex normals a PLY file holds (``nx ny nz``), or None."""
+    properties = ply_vertex_properties(loaded)
+    if properties is None or not {"nx", "ny", "nz"} <= set(properties):
+        return None
+    return np.column_stack([properties[f"n{a}"].astype(np.float64) for a in "xyz"])
 
 
 def _integer_classes(path: Path, values: np.ndarray | None) -> np.ndarray | None:
@@ -500,8 +676,11 @@ def _read_text_samples(path: Path, suffix: str) -> SampleSet:
         face_index = column("face_index")
         classes = column("class") if "class" in names else column("classes")
     else:
-        if table.shape[1] < 2:
-            raise ValueError(f"expected at least 2 columns (x y), got {table.shape[1]}")
+        if table.shape[1] not in (2, 3, 6, 7, 8):
+            raise ValueError(
+                f"expected 2 (x y), 3 (x y z), 6 (and nx ny nz), 7 (and face_index) or 8 (and class) "
+                f"columns, got {table.shape[1]}"
+            )
         points = table[:, :3] if table.shape[1] >= 3 else np.column_stack([table, np.zeros(len(table))])
         normals = table[:, 3:6] if table.shape[1] >= 6 else None
         face_index = table[:, 6] if table.shape[1] >= 7 else None
@@ -518,18 +697,62 @@ def _is_number(text: str) -> bool:
     return True
 
 
+def _stored_settings(path: Path, start: str, end: str) -> dict:
+    # the settings save_samples wrote into a PCD or VTP header comment, {} if none
+    with open(path, "rb") as handle:
+        head = handle.read(65536).decode("ascii", errors="replace")
+    for line in head.splitlines():
+        if line.startswith(start) and line.rstrip().endswith(end):
+            return json.loads(line.rstrip()[len(start) : len(line.rstrip()) - len(end)])
+    return {}
+
+
+def _read_library_samples(path: Path, suffix: str) -> SampleSet:
+    """``.pcd`` through Open3D's tensor reader, ``.vtp`` through PyVista (VTK)."""
+    if suffix == ".pcd":
+        try:
+            import open3d as o3d
+        except ImportError:
+            raise ValueError("reading .pcd samples needs open3d (pip install 'surfwbn[open3d]')") from None
+        cloud = o3d.t.io.read_point_cloud(str(path))
+        if "positions" not in cloud.point:
+            raise ValueError("no points in the file")
+        columns = {name: cloud.point[name].numpy() for name in cloud.point}
+        points, normals = columns["positions"], columns.get("normals")
+        settings = _stored_settings(path, "# surfwbn ", "")
+    else:
+        try:
+            import pyvista
+        except ImportError:
+            raise ValueError("reading .vtp samples needs pyvista (pip install 'surfwbn[viewer]')") from None
+        data = pyvista.read(path)
+        columns = {name: np.asarray(data.point_data[name]) for name in data.point_data}
+        points, normals = np.asarray(data.points), columns.get("Normals")
+        settings = _stored_settings(path, "<!-- surfwbn ", " -->")
+    face_index = columns.get("face_index")
+    return SampleSet(
+        np.asarray(points, dtype=np.float64),
+        None if normals is None else np.asarray(normals, dtype=np.float64),
+        None if face_index is None else np.asarray(face_index).ravel().astype(np.int64),
+        _integer_classes(path, columns.get("class")),
+        settings,
+    )
+
+
 def load_samples(path: str | os.PathLike) -> SampleSet:
     """Read samples written by :func:`save_samples` (or any point file in those formats).
 
     Other programs' files work too: a PLY with only ``x y z`` vertices (normals and faces
     are then None), a ``.xyz`` of 2 (x y, z = 0), 3 or 6 columns, a ``.csv`` whose header
     names its columns (``x``, ``y``, optional ``z``, ``nx ny nz``, ``face_index``,
-    ``class``) or that has none (columns by position, as ``.xyz``).
+    ``class``) or that has none (columns by position, as ``.xyz``), a ``.pcd`` (read by
+    Open3D) or ``.vtp`` (read by PyVista) with point attributes ``normals``/``Normals``,
+    ``face_index`` and ``class`` where present.
 
     Parameters
     ----------
     path : str or path-like
-        ``.npz``, ``.ply``, ``.xyz`` or ``.csv``.
+        ``.npz``, ``.ply``, ``.xyz``, ``.csv``, ``.pcd`` or ``.vtp``.
 
     Raises
     ------
@@ -554,6 +777,8 @@ def load_samples(path: str | os.PathLike) -> SampleSet:
                 return SampleSet(get("points"), get("normals"), get("face_index"), classes, settings)
         if suffix in (".xyz", ".csv"):
             return _read_text_samples(path, suffix)
+        if suffix in (".pcd", ".vtp"):
+            return _read_library_samples(path, suffix)
         if suffix == ".ply":
             try:
                 columns, comment = _read_ply_vertices(path)
@@ -594,7 +819,7 @@ def check_suffix(path: str | os.PathLike, suffixes: tuple[str, ...], what: str) 
         raise ValueError(
             f"{what} {path} must end in {' or '.join(suffixes)}, not {path.suffix.lower() or '(none)'!r}"
         )
-    return _check_writable(path)
+    return _check_writable(path, what)
 
 
 def save_arrays(

@@ -193,3 +193,80 @@ def test_point_cloud_loading_errors(tmp_path):
         load_surface(_write(tmp_path / "nan.xyz", lines))
     with pytest.raises(ValueError, match="collinear"):
         load_surface(_write(tmp_path / "line.xyz", "".join(f"{t} {2 * t} 0\n" for t in range(40))))
+
+
+def test_an_ascii_ply_point_cloud_reads_with_and_without_normals(tmp_path):
+    # trimesh keeps an ASCII file's vertex properties as a dict of arrays, a binary one's as
+    # a structured array: both must give the points, and the normals where the file has them
+    rng = np.random.default_rng(0)
+    angle, height = rng.uniform(0, 2 * np.pi, 400), rng.uniform(0, 1, 400)
+    points = np.column_stack([np.cos(angle), np.sin(angle), height])
+    normals = np.column_stack([np.cos(angle), np.sin(angle), np.zeros(400)])
+    for with_normals in (False, True):
+        names = ["x", "y", "z", *(["nx", "ny", "nz"] if with_normals else [])]
+        rows = np.hstack([points, normals]) if with_normals else points
+        header = ["ply", "format ascii 1.0", f"element vertex {len(rows)}"]
+        header += [f"property float {name}" for name in names] + ["end_header"]
+        path = tmp_path / f"cloud_{with_normals}.ply"
+        path.write_text("\n".join(header + [" ".join(f"{v:.7f}" for v in row) for row in rows]) + "\n")
+        cloud = load_surface(path)
+        assert cloud.size == 400
+        np.testing.assert_allclose(np.sort(cloud.points[:, 2]), np.sort(points[:, 2]), atol=1e-6)
+        assert cloud.normals_estimated is not with_normals
+
+
+def _sphere_polydata():
+    pyvista = pytest.importorskip("pyvista")
+    return pyvista.Sphere(radius=1.0, theta_resolution=16, phi_resolution=10)
+
+
+@pytest.mark.parametrize("suffix", [".vtk", ".vtp"])
+def test_vtk_meshes_are_read_through_pyvista(tmp_path, suffix):
+    sphere = _sphere_polydata()
+    path = tmp_path / f"sphere{suffix}"
+    sphere.save(path)
+    surface = load_surface(path)
+    assert surface.faces.shape == (sphere.n_cells, 3)
+    np.testing.assert_allclose(surface.area, sphere.area, rtol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(surface.vertices, axis=1), 1.0, atol=1e-6)
+    cloud = load_surface(path, points=True)  # the vertices, as a point cloud
+    assert cloud.size == sphere.n_points and not cloud.normals_estimated
+
+
+def test_vtk_unstructured_grid_gives_its_outer_faces(tmp_path):
+    sphere = _sphere_polydata()
+    path = tmp_path / "grid.vtk"
+    sphere.cast_to_unstructured_grid().save(path)
+    np.testing.assert_allclose(load_surface(path).area, sphere.area, rtol=1e-9)
+
+
+def test_bad_vtk_files_are_one_line(tmp_path, capfd):
+    sphere = _sphere_polydata()
+    garbage = tmp_path / "garbage.vtk"
+    garbage.write_bytes(b"\x00\x01 no mesh here\n" * 5)
+    with pytest.raises(ValueError, match=r"^\S*garbage\.vtk: not a VTK file"):
+        load_surface(garbage)
+    whole = tmp_path / "whole.vtp"
+    sphere.save(whole)
+    torn = tmp_path / "torn.vtp"
+    torn.write_bytes(whole.read_bytes()[:300])
+    with pytest.raises(ValueError, match=r"^\S*torn\.vtp: "):
+        load_surface(torn)
+    assert capfd.readouterr().err == ""  # VTK's own messages are silenced
+
+
+def test_vtk_without_pyvista_names_the_extra(tmp_path, monkeypatch):
+    path = tmp_path / "mesh.vtp"
+    path.write_text('<?xml version="1.0"?>\n<VTKFile type="PolyData"></VTKFile>\n')
+    monkeypatch.setitem(__import__("sys").modules, "pyvista", None)  # as if not installed
+    with pytest.raises(ValueError, match=r"mesh\.vtp: reading \.vtp files needs pyvista .*surfwbn\[viewer\]"):
+        load_surface(path)
+
+
+def test_pcd_samples_read_back_as_a_point_cloud_with_their_normals(tmp_path, samples):
+    pytest.importorskip("open3d")
+    points, normals, faces = samples
+    path = save_samples(tmp_path / "cloud.pcd", points, normals, faces)
+    cloud = load_surface(path)
+    assert cloud.size == len(points) and not cloud.normals_estimated
+    np.testing.assert_allclose(np.sort(cloud.points, axis=0), np.sort(points, axis=0), atol=1e-6)

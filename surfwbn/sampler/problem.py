@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from .._geometry import hex_spacing
+from .._version import package_version
 from ..classes import ClassSpec, Measure
 from ..cost import NeighbourTable, QuadTrees
 from ..features import FeatureLines
@@ -186,6 +189,9 @@ class SamplerState:
 class SampleResult:
     """Blue-noise samples on a surface.
 
+    The samples go to other libraries with :meth:`to_trimesh`, :meth:`to_open3d` and
+    :meth:`to_pyvista`, and to a file with :meth:`save`.
+
     Attributes
     ----------
     points : (N, 3) float array
@@ -220,6 +226,14 @@ class SampleResult:
         meet there.
     separated : int
         Samples pushed apart after the last iteration (see ``SamplerConfig.min_distance``).
+    warnings : tuple of str
+        The doubts about the result that the run warned of (``SamplingWarning``).
+    dropped_faces : int
+        Degenerate input faces left out of the surface (see ``Surface.dropped_faces``).
+    dropped_area : float
+        Their total area.
+    source : str or None
+        Absolute path of the file sampled; None for a surface given as an object.
     """
 
     points: np.ndarray
@@ -238,6 +252,17 @@ class SampleResult:
     area: float
     on_features: np.ndarray
     separated: int = 0
+    warnings: tuple[str, ...] = ()
+    dropped_faces: int = 0
+    dropped_area: float = 0.0
+    source: str | None = None
+
+    def __repr__(self) -> str:
+        counts = ", ".join(map(str, self.spec.counts))
+        return (
+            f"SampleResult(n={self.n}, classes=[{counts}], iterations={self.iterations}, "
+            f"converged={self.converged}, area={self.area:.6g}, seed={self.seed})"
+        )
 
     @property
     def n(self) -> int:
@@ -271,8 +296,47 @@ class SampleResult:
             class_radii=self.class_radii.tolist(),
             feature_samples=int(self.on_features.sum()),
             separated=self.separated,
+            warnings=list(self.warnings),
+            dropped_faces=self.dropped_faces,
+            dropped_area=self.dropped_area,
+            converged=self.converged,
+            version=package_version(),
         )
+        if self.source is not None:
+            values["source"] = self.source
         return values
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the samples and :meth:`settings` to a file, atomically; returns its path.
+
+        Every format of :func:`surfwbn.io.save_samples`, by the extension: ``.npz``,
+        ``.ply``, ``.xyz``, ``.csv``, ``.pcd``, ``.vtp``. Classes are written with several
+        classes, where the format keeps them (not ``.xyz``).
+        """
+        from ..io import save_samples
+
+        classes = self.classes if self.spec.n_classes > 1 else None
+        return save_samples(
+            path, self.points, self.normals, self.face_index, classes=classes, settings=self.settings()
+        )
+
+    def to_trimesh(self):
+        """A ``trimesh.PointCloud`` of the samples (see :func:`surfwbn.convert.samples_to_trimesh`)."""
+        from ..convert import samples_to_trimesh
+
+        return samples_to_trimesh(self)
+
+    def to_open3d(self, *, tensor: bool = False):
+        """An Open3D point cloud of the samples (see :func:`surfwbn.convert.samples_to_open3d`)."""
+        from ..convert import samples_to_open3d
+
+        return samples_to_open3d(self, tensor=tensor)
+
+    def to_pyvista(self):
+        """A ``pyvista.PolyData`` of the samples (see :func:`surfwbn.convert.samples_to_pyvista`)."""
+        from ..convert import samples_to_pyvista
+
+        return samples_to_pyvista(self)
 
 
 def quadrature_masses_of(problem: SamplingProblem, class_index: int) -> np.ndarray:

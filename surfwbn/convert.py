@@ -1,0 +1,332 @@
+"""Surfaces from whatever a user holds: a file, a mesh or point cloud of another library, arrays.
+
+:func:`as_surface` turns any accepted object into a :class:`~surfwbn.surface.Surface` (a
+triangle mesh) or a :class:`~surfwbn.pointcloud.PointSurface` (a point cloud) through the
+one validating builder of each, :func:`~surfwbn.surface.make_surface` and
+:func:`~surfwbn.pointcloud.make_point_surface`. Accepted:
+
+The other way, :func:`samples_to_trimesh`, :func:`samples_to_open3d` and
+:func:`samples_to_pyvista` (``SampleResult.to_trimesh()`` and so on) hand samples to those
+libraries, with their normals, classes (also as colours, :data:`CLASS_COLOURS`) and faces.
+
+Accepted inputs:
+
+- a path (str or path-like): read by :func:`surfwbn.io.load_surface`;
+- a ``Surface`` or ``PointSurface``: returned as it is;
+- ``trimesh.Trimesh``, ``trimesh.PointCloud``, ``trimesh.Scene`` (its geometry merged);
+- Open3D ``TriangleMesh`` and ``PointCloud``, legacy (``open3d.geometry``) or tensor
+  (``open3d.t.geometry``);
+- ``pyvista.PolyData``: polygons and triangle strips are split into triangles; without
+  polygons its points are a point cloud;
+- a pair ``(V, F)``: (n_v, 3) float vertices and (n_f, 3) *integer* faces, a mesh;
+- a pair ``(P, N)``: (n, 3) points and (n, 3) *float* normals, a point cloud (the second
+  array's dtype tells a pair of faces from one of normals);
+- an (n, 3) array: a point cloud whose normals are estimated; an (n, 6) array: points and
+  normals, ``x y z nx ny nz`` per row, as in an XYZ file.
+
+Point clouds keep the normals they carry (Open3D normals, PyVista's active point normals or
+``Normals``, a trimesh cloud's ``metadata["normals"]`` or PLY ``nx ny nz``). The
+libraries are recognised by the module of the object's type, so none of them is imported
+unless such an object is passed.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+from .pointcloud import PointSurface, make_point_surface
+from .surface import Surface, make_surface
+
+__all__ = [
+    "as_surface",
+    "ACCEPTED",
+    "CLASS_COLOURS",
+    "class_colours",
+    "samples_to_trimesh",
+    "samples_to_open3d",
+    "samples_to_pyvista",
+]
+
+#: RGB colour (0-255) of each class in exported point clouds: matplotlib's ``tab10``, class c
+#: taking colour c mod 10 (blue, orange, green, red, purple, brown, pink, grey, olive, cyan).
+CLASS_COLOURS = np.array(
+    [
+        [31, 119, 180],
+        [255, 127, 14],
+        [44, 160, 44],
+        [214, 39, 40],
+        [148, 103, 189],
+        [140, 86, 75],
+        [227, 119, 194],
+        [127, 127, 127],
+        [188, 189, 34],
+        [23, 190, 207],
+    ],
+    dtype=np.uint8,
+)
+
+#: What :func:`as_surface` accepts, as its TypeError lists it.
+ACCEPTED = (
+    "a path (str or os.PathLike), a surfwbn Surface or PointSurface, a trimesh Trimesh, PointCloud "
+    "or Scene, an open3d (legacy or tensor) TriangleMesh or PointCloud, a pyvista PolyData, a pair "
+    "(V, F) of (n_v, 3) vertices and (n_f, 3) integer faces, a pair (points, normals), or an "
+    "(n, 3) or (n, 6) array of points [and normals]; build other meshes with surfwbn.make_surface"
+)
+
+
+def as_surface(obj: Any, *, points: bool = False) -> Surface | PointSurface:
+    """Any accepted mesh or point cloud as a :class:`Surface` or :class:`PointSurface`.
+
+    Parameters
+    ----------
+    obj : path, Surface, PointSurface, trimesh, open3d or pyvista object, pair or array
+        See the module docstring for the full list and how pairs and arrays are read.
+    points : bool
+        Take a mesh as a point cloud: its vertices, with the area-weighted normals of the
+        faces around them (as :func:`surfwbn.io.load_surface` does with ``points=True``).
+
+    Returns
+    -------
+    Surface or PointSurface
+
+    Raises
+    ------
+    TypeError
+        If ``obj`` is of none of the accepted types (the message lists them).
+    ValueError
+        If the mesh or points fail the builders' checks (shapes, NaN, zero area, ...).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> V = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> as_surface((V, np.array([[0, 1, 2]]))).area
+    0.5
+    """
+    if isinstance(obj, (str, os.PathLike)):
+        from .io import load_surface
+
+        return load_surface(obj, points=points)
+    if isinstance(obj, (Surface, PointSurface)):
+        return _as_points(obj) if points and isinstance(obj, Surface) else obj
+    library = _library_of(obj)
+    if library is not None:
+        vertices, faces, normals = _READERS[library](obj)
+    else:
+        vertices, faces, normals = _arrays_of(obj)
+    if faces is None:
+        return make_point_surface(vertices, normals)
+    surface = make_surface(vertices, faces)
+    return _as_points(surface) if points else surface
+
+
+def _library_of(obj: object) -> str | None:
+    # the library an object comes from, by the modules of its type and its bases (a
+    # subclass defined elsewhere still counts), without importing any library
+    for klass in type(obj).__mro__:
+        root = klass.__module__.split(".", 1)[0]
+        if root in _READERS:
+            return root
+    return None
+
+
+def _as_points(surface: Surface) -> PointSurface:
+    # a mesh's distinct vertices with the area-weighted normals of the faces around them
+    from .io import _vertex_normals
+
+    positions, normals = _vertex_normals(surface)
+    return make_point_surface(positions, normals)
+
+
+def _rejected(obj: object) -> TypeError:
+    kind = type(obj)
+    return TypeError(f"cannot make a surface of a {kind.__module__}.{kind.__qualname__}: expected {ACCEPTED}")
+
+
+def _arrays_of(obj: object) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    # a (V, F) or (points, normals) pair, or an (n, 3) / (n, 6) array
+    if isinstance(obj, (tuple, list)) and len(obj) == 2:
+        first, second = (np.asarray(part) for part in obj)
+        if first.ndim == 2 and second.ndim == 2 and first.dtype != object and second.dtype != object:
+            if np.issubdtype(second.dtype, np.integer):
+                return first, second, None
+            if np.issubdtype(second.dtype, np.floating):
+                if len(second) != len(first):
+                    raise ValueError(
+                        f"a pair (points, normals) needs one normal per point, got {len(first)} points "
+                        f"and {len(second)} normals (the faces of a pair (V, F) are an integer array)"
+                    )
+                return first, None, second
+            raise TypeError(
+                "the second array of a pair must hold integer faces (V, F) or float normals "
+                f"(points, normals), got dtype {second.dtype}"
+            )
+    if not isinstance(obj, (np.ndarray, tuple, list)):
+        raise _rejected(obj)
+    try:
+        array = np.asarray(obj, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise _rejected(obj) from None
+    if array.ndim == 2 and array.shape[1] == 6:
+        return array[:, :3], None, array[:, 3:]
+    if array.ndim != 2 or array.shape[1] != 3:
+        raise ValueError(
+            f"an array of points must have shape (n, 3), or (n, 6) with normals, got {array.shape}"
+        )
+    return array, None, None
+
+
+def _from_trimesh(obj: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    import trimesh
+
+    if isinstance(obj, trimesh.Scene):
+        obj = _merged_scene(obj, trimesh)
+    vertices = np.asarray(obj.vertices, dtype=np.float64)
+    faces = getattr(obj, "faces", None)
+    if faces is not None and len(faces):
+        return vertices, np.asarray(faces), None
+    normals = getattr(obj, "metadata", {}).get("normals")  # as samples_to_trimesh keeps them
+    if normals is None:
+        from .io import ply_normals
+
+        normals = ply_normals(obj)
+    return vertices, None, None if normals is None else np.asarray(normals, dtype=np.float64)
+
+
+def _merged_scene(scene: Any, trimesh: Any) -> Any:
+    # the scene's geometry in world coordinates, as one mesh, or one cloud if it holds only clouds
+    parts = list(scene.dump())
+    clouds = [part for part in parts if isinstance(part, trimesh.PointCloud)]
+    if parts and len(clouds) == len(parts):
+        return trimesh.PointCloud(np.vstack([np.asarray(c.vertices) for c in clouds]))
+    meshes = [part for part in parts if isinstance(part, trimesh.Trimesh)]
+    if not meshes:
+        raise ValueError("the trimesh Scene holds neither triangle meshes nor point clouds")
+    return trimesh.util.concatenate(meshes)
+
+
+def _from_open3d(obj: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    name = type(obj).__name__
+    if ".t." in type(obj).__module__ + ".":  # tensor geometry: attributes by name
+        if name == "TriangleMesh":
+            return obj.vertex.positions.numpy(), obj.triangle.indices.numpy(), None
+        if name == "PointCloud":
+            normals = obj.point.normals.numpy() if "normals" in obj.point else None
+            return obj.point.positions.numpy(), None, normals
+    elif name == "TriangleMesh":
+        return np.asarray(obj.vertices), np.asarray(obj.triangles), None
+    elif name == "PointCloud":
+        normals = np.asarray(obj.normals) if obj.has_normals() else None
+        return np.asarray(obj.points), None, normals
+    raise _rejected(obj)
+
+
+def _from_pyvista(obj: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    import pyvista
+
+    if not isinstance(obj, pyvista.PolyData):
+        raise _rejected(obj)
+    if obj.n_strips or (len(obj.faces) and not obj.is_all_triangles):
+        obj = obj.triangulate()
+    cells = np.asarray(obj.faces)
+    points = np.asarray(obj.points, dtype=np.float64)
+    if len(cells):
+        return points, cells.reshape(-1, 4)[:, 1:], None
+    normals = obj.point_data.active_normals
+    if normals is None and "Normals" in obj.point_data:
+        normals = obj.point_data["Normals"]
+    return points, None, None if normals is None else np.asarray(normals, dtype=np.float64)
+
+
+_READERS = {"trimesh": _from_trimesh, "open3d": _from_open3d, "pyvista": _from_pyvista}
+
+
+def class_colours(classes: np.ndarray) -> np.ndarray:
+    """The (n, 3) uint8 RGB colour of each sample's class (:data:`CLASS_COLOURS`)."""
+    return CLASS_COLOURS[np.asarray(classes, dtype=np.int64) % len(CLASS_COLOURS)]
+
+
+def samples_to_trimesh(result: Any) -> Any:
+    """Samples as a ``trimesh.PointCloud``, their class as its colour.
+
+    Parameters
+    ----------
+    result : SampleResult
+
+    Returns
+    -------
+    trimesh.PointCloud
+        Vertex colours from :data:`CLASS_COLOURS`; ``metadata`` holds ``normals`` (n, 3),
+        ``classes`` (n,), ``face_index`` (n,) and ``settings`` (a dict).
+    """
+    import trimesh
+
+    colours = np.column_stack([class_colours(result.classes), np.full(result.n, 255, dtype=np.uint8)])
+    metadata = {
+        "normals": np.asarray(result.normals),
+        "classes": np.asarray(result.classes),
+        "face_index": np.asarray(result.face_index),
+        "settings": result.settings(),
+    }
+    return trimesh.PointCloud(np.asarray(result.points), colors=colours, metadata=metadata)
+
+
+def samples_to_open3d(result: Any, *, tensor: bool = False) -> Any:
+    """Samples as an Open3D point cloud with normals, their class as its colour.
+
+    Parameters
+    ----------
+    result : SampleResult
+    tensor : bool
+        A tensor ``open3d.t.geometry.PointCloud`` (float64 ``positions`` and ``normals``,
+        ``colors`` in [0, 1], and int32 (n, 1) attributes ``class`` and ``face_index``)
+        instead of a legacy ``open3d.geometry.PointCloud``, which holds only points,
+        normals and colours, so its classes are the colours of :data:`CLASS_COLOURS`.
+
+    Returns
+    -------
+    open3d.geometry.PointCloud or open3d.t.geometry.PointCloud
+    """
+    import open3d as o3d
+
+    colours = class_colours(result.classes) / 255.0
+    if tensor:
+        cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(np.asarray(result.points, dtype=np.float64)))
+        cloud.point.normals = o3d.core.Tensor(np.asarray(result.normals, dtype=np.float64))
+        cloud.point.colors = o3d.core.Tensor(colours)
+        cloud.point["class"] = o3d.core.Tensor(np.asarray(result.classes, dtype=np.int32)[:, None])
+        cloud.point["face_index"] = o3d.core.Tensor(np.asarray(result.face_index, dtype=np.int32)[:, None])
+        return cloud
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(result.points, dtype=np.float64)))
+    cloud.normals = o3d.utility.Vector3dVector(np.asarray(result.normals, dtype=np.float64))
+    cloud.colors = o3d.utility.Vector3dVector(colours)
+    return cloud
+
+
+def samples_to_pyvista(result: Any) -> Any:
+    """Samples as a ``pyvista.PolyData`` of vertex cells.
+
+    Parameters
+    ----------
+    result : SampleResult
+
+    Returns
+    -------
+    pyvista.PolyData
+        Point data ``Normals`` (the active normals), ``class`` and ``face_index``; field
+        data ``settings`` (one JSON string).
+    """
+    import json
+
+    import pyvista
+
+    cloud = pyvista.PolyData(np.asarray(result.points, dtype=np.float64))
+    cloud.point_data["Normals"] = np.asarray(result.normals, dtype=np.float64)
+    cloud.point_data.active_normals_name = "Normals"
+    cloud.point_data["class"] = np.asarray(result.classes, dtype=np.int32)
+    cloud.point_data["face_index"] = np.asarray(result.face_index, dtype=np.int32)
+    cloud.field_data["settings"] = [json.dumps(result.settings(), sort_keys=True, default=str)]
+    return cloud
