@@ -277,3 +277,27 @@ def test_cli_bad_input(tmp_path, capsys, monkeypatch, args, message):
     assert err.startswith("surfwbn view: error: ") and err.count("\n") == 1
     assert re.search(message, err)
     assert not list(tmp_path.glob("o.*"))
+
+
+def test_screenshot_views_and_legend(two_classes):
+    pytest.importorskip("pyvista")
+    import dataclasses
+
+    from surfwbn_viewer.window import render_picture
+
+    pictures = {}
+    for view in ("front", "side", "top"):
+        state = dataclasses.replace(two_classes, display=dataclasses.replace(two_classes.display, view=view))
+        pictures[view] = render_picture(state, window_size=(400, 300)).astype(int)
+    for first, second in (("front", "side"), ("front", "top"), ("side", "top")):
+        assert (np.abs(pictures[first] - pictures[second]).max(axis=-1) > 40).mean() > 0.05
+    front = pictures["front"]
+    covered = front.min(axis=-1) < 235
+    rows, columns = np.flatnonzero(covered[40:-30].any(axis=1)), np.flatnonzero(covered.any(axis=0))
+    # tight framing: the object spans most of the picture's height or width
+    assert max(np.ptp(rows) / 230, np.ptp(columns) / 400) > 0.7
+    # the legend, top right, in the class colours
+    corner = front[:40, 250:]
+    assert _near(corner, CLASS_COLOURS[0], 60) > 5 and _near(corner, CLASS_COLOURS[1], 60) > 5
+    with pytest.raises(ValueError, match="view must be one of auto, front"):
+        viewer.Display(view="diagonal")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -106,12 +106,22 @@ class Display:
         Colour each sample by the area it captures over the mean, instead of by class.
     side_by_side : bool
         Open3D's Poisson-disk samples at the same n next to the surfwbn samples.
+    view : str
+        The side a reset camera shows, one of :data:`surfwbn.plotting.VIEWS` (``auto``:
+        three-quarter from the larger face of the bounding box).
     """
 
     quadrature: bool = False
     wireframe: bool = False
     capacity: bool = False
     side_by_side: bool = False
+    view: str = "auto"
+
+    def __post_init__(self) -> None:
+        from surfwbn.plotting import VIEWS
+
+        if self.view not in VIEWS:
+            raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {self.view!r}")
 
 
 @dataclass(frozen=True)
@@ -373,11 +383,17 @@ def tick(state: ViewerState) -> ViewerState:
     return state
 
 
-def run_to_end(state: ViewerState) -> ViewerState:
-    """Step until the run stops (convergence or the cap), as ``surfwbn sample`` would."""
+def run_to_end(state: ViewerState, callback: Callable[[SamplerState], None] | None = None) -> ViewerState:
+    """Step until the run stops (convergence or the cap), as ``surfwbn sample`` would.
+
+    ``callback`` gets the sampler's state after each iteration, as the sampler's does.
+    """
     state = dataclasses.replace(state, running=True)
     while state.running:
+        done = state.iteration
         state = tick(state)
+        if callback is not None and state.iteration > done:
+            callback(state.sampler)
     return state
 
 
@@ -417,7 +433,7 @@ def save_current(state: ViewerState, path: str | os.PathLike) -> ViewerState:
     ----------
     state : ViewerState
     path : str or path-like
-        ``.npz``, ``.ply``, ``.xyz`` or ``.csv``.
+        ``.npz``, ``.ply``, ``.xyz``, ``.csv``, ``.pcd`` or ``.vtp``.
 
     Returns
     -------
@@ -430,7 +446,9 @@ def save_current(state: ViewerState, path: str | os.PathLike) -> ViewerState:
         If the extension is unknown or the folder missing (nothing is written).
     """
     result = current_result(state)
-    settings = dict(result.settings(), source=state.source)
+    # a file sampled as an absolute path (the viewer's source is also "unit square")
+    source = str(Path(state.source).resolve()) if Path(state.source).is_file() else state.source
+    settings = dict(result.settings(), source=source)
     classes = result.classes if result.spec.n_classes > 1 else None
     written = save_samples(
         Path(path), result.points, result.normals, result.face_index, classes=classes, settings=settings

@@ -16,6 +16,8 @@ import numpy as np
 
 from surfwbn._atomic import atomic_write
 from surfwbn._geometry import hex_spacing
+from surfwbn.convert import CLASS_COLOURS
+from surfwbn.plotting import legend_entries, place_camera, quiet_vtk, view_camera
 
 from . import state as controls
 from .state import ViewerState
@@ -32,22 +34,6 @@ __all__ = [
     "write_png",
 ]
 
-#: Class colours (matplotlib's tab10, as in the PNG pictures of ``surfwbn sample``), 0-255 RGB.
-CLASS_COLOURS = np.array(
-    [
-        (31, 119, 180),
-        (255, 127, 14),
-        (44, 160, 44),
-        (214, 39, 40),
-        (148, 103, 189),
-        (140, 86, 75),
-        (227, 119, 194),
-        (127, 127, 127),
-        (188, 189, 34),
-        (23, 190, 207),
-    ],
-    dtype=np.uint8,
-)
 MESH_COLOUR = (0.86, 0.86, 0.84)
 QUADRATURE_COLOUR = (0.1, 0.1, 0.1)
 #: Sphere radius over the class radius (half the hexagonal spacing of the class): spheres
@@ -106,11 +92,9 @@ def make_plotter(*, off_screen: bool, window_size: tuple[int, int] = (1200, 800)
     pyvista.Plotter
     """
     pyvista = _pyvista()
-    if off_screen and not display_available():
+    if off_screen:
         # VTK tries an X window first and logs a warning before falling back to EGL/OSMesa
-        import vtk
-
-        vtk.vtkLogger.SetStderrVerbosity(vtk.vtkLogger.VERBOSITY_ERROR)
+        quiet_vtk()
     plotter = pyvista.Plotter(off_screen=off_screen, window_size=list(window_size))
     plotter.set_background("white")
     return plotter
@@ -163,8 +147,10 @@ def sphere_radii(state: ViewerState) -> np.ndarray:
 
 
 def _side_offset(state: ViewerState) -> np.ndarray:
-    low, high = state.surface.vertices.min(axis=0), state.surface.vertices.max(axis=0)
-    return np.array([1.15 * (high - low)[0], 0.0, 0.0])
+    # the second pane to the right of the first as the view sees them, whatever the view
+    vertices = state.surface.vertices
+    right = view_camera(state.display.view, vertices.min(axis=0), vertices.max(axis=0)).right
+    return 1.15 * float(np.ptp(vertices @ right)) * right
 
 
 def _status(state: ViewerState) -> str:
@@ -201,8 +187,22 @@ def _stats_text(title: str, stats: controls.PaneStats) -> str:
     )
 
 
-def draw(plotter, state: ViewerState, *, reset_camera: bool = False, caption: str | None = None) -> None:
-    """Draw (or redraw) a state: the mesh, the samples, and what the display asks for.
+#: Where the scene sits in an off-screen picture, (x0, y0, x1, y1) of the window: the
+#: caption below, the legend (and the side-by-side statistics) above.
+PICTURE_REGION = (0.02, 0.07, 0.98, 0.86)
+#: Where it sits in the window, clear of the sliders below and the buttons on the left.
+WINDOW_REGION = (0.13, 0.2, 0.97, 0.86)
+
+
+def draw(
+    plotter,
+    state: ViewerState,
+    *,
+    reset_camera: bool = False,
+    caption: str | None = None,
+    region: tuple[float, float, float, float] = WINDOW_REGION,
+) -> None:
+    """Draw (or redraw) a state: the mesh, the samples, a legend, and what the display asks for.
 
     Actors are named, so a redraw replaces the previous frame's.
 
@@ -211,9 +211,13 @@ def draw(plotter, state: ViewerState, *, reset_camera: bool = False, caption: st
     plotter : pyvista.Plotter
     state : ViewerState
     reset_camera : bool
-        Frame the scene (a front view, y up).
+        Frame the scene from ``state.display.view`` (:data:`surfwbn.plotting.VIEWS`),
+        orthographic and tight.
     caption : str, optional
         Text in the lower left corner instead of the status line.
+    region : (x0, y0, x1, y1)
+        The part of the window the scene fills when the camera is reset, in fractions of
+        its width and height.
     """
     display = state.display
     for name in ("quadrature", "peer_surface", "peer_samples", "peer_stats", "wbn_stats"):
@@ -225,18 +229,22 @@ def draw(plotter, state: ViewerState, *, reset_camera: bool = False, caption: st
         _surface_mesh(state.surface, zero),
         name="surface",
         color=MESH_COLOUR,
+        smooth_shading=not display.wireframe,
         show_edges=display.wireframe,
         edge_color=(0.45, 0.45, 0.45),
         reset_camera=False,
     )
     radii = sphere_radii(state)
+    # a horizontal bar in the top right, above the scene's region (clear of both panes)
     bar = {
         "title": "area / mean",
         "n_labels": 3,
         "fmt": "%.1f",
-        "vertical": True,
-        "position_x": 0.88,
-        "position_y": 0.3,
+        "vertical": False,
+        "position_x": 0.7,
+        "position_y": 0.89,
+        "width": 0.27,
+        "height": 0.07,
         "color": "black",
     }
     capacity = controls.sample_capacity(state) if (display.capacity or display.side_by_side) else None
@@ -269,6 +277,7 @@ def draw(plotter, state: ViewerState, *, reset_camera: bool = False, caption: st
             _surface_mesh(state.surface, offset),
             name="peer_surface",
             color=MESH_COLOUR,
+            smooth_shading=not display.wireframe,
             show_edges=display.wireframe,
             edge_color=(0.45, 0.45, 0.45),
             reset_camera=False,
@@ -300,11 +309,47 @@ def draw(plotter, state: ViewerState, *, reset_camera: bool = False, caption: st
             plotter.add_text(text, position=(x, 0.79), viewport=True, font_size=9, color="black", name=name)
     text = _status(state) if caption is None else caption
     plotter.add_text(text, position="lower_left", font_size=9, color="black", name="status")
+    _legend(plotter, state)
     if reset_camera:
-        plotter.view_xy()
-        plotter.reset_camera()
-        plotter.camera.zoom(1.3 if not display.side_by_side else 1.45)
+        vertices = state.surface.vertices
+        camera = view_camera(display.view, vertices.min(axis=0), vertices.max(axis=0))
+        seen = [vertices, state.sampler.points]
+        if display.side_by_side and state.peer is not None:
+            seen.append(vertices + _side_offset(state))
+        seen = np.vstack(seen)
+        if display.side_by_side:
+            # below the statistics of the two panes
+            region = (*region[:3], min(region[3], 0.76))
+        place_camera(plotter, camera, seen, region=region)
     plotter.render()
+
+
+def _legend(plotter, state: ViewerState) -> None:
+    # the classes and their counts, top right, each line in its class's colour; the colour
+    # bar takes that place with --capacity
+    for index in range(_LEGEND_LINES + 1):
+        plotter.remove_actor(f"legend{index}", render=False)
+    if state.display.capacity:
+        return
+    classes = state.problem.classes if state.problem.spec.n_classes > 1 else None
+    entries = [(label, rgb) for rgb, label in legend_entries(classes, state.n)][:_LEGEND_LINES]
+    if state.display.side_by_side and state.peer is not None:
+        entries.append((f"Open3D Poisson disk: {len(state.peer)}", CLASS_COLOURS[0] / 255))
+    width, height = plotter.window_size
+    line = 1.9 * _LEGEND_FONT
+    for index, (label, rgb) in enumerate(entries):
+        actor = plotter.add_text(
+            label,
+            position=(width - 14, height - 14 - line * (index + 1)),
+            font_size=_LEGEND_FONT,
+            color=tuple(float(c) for c in rgb),
+            name=f"legend{index}",
+        )
+        actor.GetTextProperty().SetJustificationToRight()
+
+
+_LEGEND_LINES = 10
+_LEGEND_FONT = 11
 
 
 def screenshot_array(plotter) -> np.ndarray:
@@ -351,7 +396,7 @@ def render_picture(
     """
     plotter = make_plotter(off_screen=True, window_size=window_size)
     try:
-        draw(plotter, state, reset_camera=True, caption=_caption(state))
+        draw(plotter, state, reset_camera=True, caption=_caption(state), region=PICTURE_REGION)
         image = screenshot_array(plotter)
     finally:
         plotter.close()
