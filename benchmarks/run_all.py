@@ -19,7 +19,11 @@ Sections (``--skip`` any of them):
 
 - ``core``: unit square n = 1024 and the bunny at n = 1k, 5k, 20k (quick: square and
   bunny 5k), every method at the same requested N; point-cloud-utils and MeshLab are
-  asked for N within 0.5 % and their achieved N is reported.
+  asked for N within 0.5 % and their achieved N is reported. surfwbn runs with its
+  defaults and with ``FAST_CONFIG`` (``surfwbn-fast``, ``--quality fast``).
+- ``startup``: wall time of fresh processes (best of 3): ``import surfwbn``, ``surfwbn
+  --help``, and a first run (the square at 1024) with the kernels in numba's cache; the
+  full run adds one that compiles them first (an empty cache).
 - ``scaling``: the bunny at n = 5k, 20k, 50k, 100k (quick: 1k, 2k, 5k): set-up time, time
   per outer iteration, peak memory, and the exponents of power laws fitted to both.
 - ``large``: n = 100k on the bunny subdivided twice (1.1M faces; not in quick).
@@ -36,8 +40,11 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
+import os
 import resource
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -46,6 +53,8 @@ import numpy as np
 
 PAPER_TABLE_II = {2: (14.670, 128.11), 3: (37.553, 288.11), 7: (212.133, 448.31)}
 PEERS = ("open3d", "pcu", "meshlab")
+#: surfwbn's rows: its defaults, and FAST_CONFIG
+SURFWBN_METHODS = ("surfwbn", "surfwbn-fast")
 
 # the quality surfwbn's quick core cases (the square at 1024, the bunny at 5000) must
 # reach, checked by the test suite (deterministic under seed 0): the bars of the n = 20k
@@ -137,13 +146,18 @@ def run_case(case: dict) -> dict:
     method = case["method"]
     row = {**case, "mesh": case.get("label") or ("unit square" if case.get("mesh") is None else "bunny")}
     row["faces"] = int(len(surface.faces))
-    if method == "surfwbn":
+    ours = method in SURFWBN_METHODS
+    if ours:
         _warm_up()
     else:
         _peer(method, surface, 64)  # imports and first-call costs are not timed
     baseline = _peak_rss_mb()
-    if method == "surfwbn":
+    if ours:
         options = {"quad_ratio": case["quad_ratio"]} if "quad_ratio" in case else {}
+        if method == "surfwbn-fast":
+            from surfwbn.sampler import FAST_CONFIG
+
+            options["config"] = FAST_CONFIG
         seconds = np.inf
         # the fastest of the case's runs (the same samples each time, same seed)
         for _ in range(case.get("repeats", 1)):
@@ -212,14 +226,14 @@ def _in_fresh_process(case: dict) -> dict:
 
 def core_cases(quick: bool, bunny: Path | None) -> list[dict]:
     """The peer comparison: the square (surfwbn, Open3D) and the bunny (every method)."""
-    cases = [{"section": "core", "method": m, "mesh": None, "n": 1024} for m in ("surfwbn", "open3d")]
+    cases = [{"section": "core", "method": m, "mesh": None, "n": 1024} for m in (*SURFWBN_METHODS, "open3d")]
     if bunny is not None:
         for n in (5000,) if quick else (1000, 5000, 20000):
-            methods = ("surfwbn", "open3d") if quick else ("surfwbn", *PEERS)
+            methods = (*SURFWBN_METHODS, "open3d") if quick else (*SURFWBN_METHODS, *PEERS)
             cases += [{"section": "core", "method": m, "mesh": str(bunny), "n": n} for m in methods]
     # every method of the full comparison reports its fastest of three runs (MeshLab: one)
     repeats = 1 if quick else 3
-    return [{**case, "repeats": repeats} if case["method"] == "surfwbn" else case for case in cases]
+    return [{**case, "repeats": repeats} if case["method"] in SURFWBN_METHODS else case for case in cases]
 
 
 def scaling_cases(quick: bool, bunny: Path) -> list[dict]:
@@ -248,6 +262,46 @@ def class_cases(quick: bool) -> list[dict]:
         }
         for k in ((2,) if quick else (2, 3, 7))
     ]
+
+
+def _process_seconds(code: list[str], env: dict | None = None, repeats: int = 3) -> float:
+    # the fastest wall time of ``repeats`` fresh processes running ``code``
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        subprocess.run(code, check=True, capture_output=True, env=env)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def startup_rows(quick: bool) -> list[dict]:
+    """Fresh-process wall times: import, ``--help``, a first run with cached and compiled kernels."""
+    python = sys.executable
+    first_run = "import surfwbn; surfwbn.sample(surfwbn.unit_square(), 1024, seed=0)"
+    # the first run's kernels loaded from numba's cache: filled by one untimed run
+    subprocess.run([python, "-c", first_run], check=True, capture_output=True)
+    cases = [
+        ("import surfwbn", [python, "-c", "import surfwbn"], None, 3),
+        ("surfwbn --help", [python, "-m", "surfwbn.cli", "--help"], None, 3),
+        ("first run, kernels cached", [python, "-c", first_run], None, 1 if quick else 3),
+    ]
+    rows = [
+        {"section": "startup", "method": "surfwbn", "what": what, "seconds": _process_seconds(code, env, k)}
+        for what, code, env, k in cases
+    ]
+    if not quick:
+        with tempfile.TemporaryDirectory() as empty:
+            env = {**os.environ, "NUMBA_CACHE_DIR": empty}
+            seconds = _process_seconds([python, "-c", first_run], env, 1)
+        rows.append(
+            {
+                "section": "startup",
+                "method": "surfwbn",
+                "what": "first run, kernels compiled",
+                "seconds": seconds,
+            }
+        )
+    return rows
 
 
 def fit_exponent(sizes, values) -> float:
@@ -312,6 +366,11 @@ def markdown(rows: list[dict], summary: dict) -> str:
             f"peak memory k = {summary['exponent_peak_memory']:.2f}.",
             "",
         ]
+    startup = [r for r in rows if r["section"] == "startup"]
+    if startup:
+        lines += ["| start-up (fresh process) | time (s) |", "|---|---|"]
+        lines += [f"| {r['what']} | {r['seconds']:.2f} |" for r in startup]
+        lines.append("")
     classes = [r for r in rows if r["section"] == "classes"]
     if classes:
         lines += [
@@ -338,7 +397,9 @@ def main(argv: list[str] | None = None) -> int:
         "--meshes", type=Path, default=_common.shared_meshes_dir(), help="folder with stanford-bunny.obj"
     )
     parser.add_argument("--out-dir", type=Path, default=_common.RESULTS)
-    parser.add_argument("--skip", nargs="*", default=[], choices=["core", "scaling", "large", "classes"])
+    parser.add_argument(
+        "--skip", nargs="*", default=[], choices=["core", "scaling", "large", "classes", "startup"]
+    )
     args = parser.parse_args(argv)
 
     bunny = _common.find_mesh(args.meshes, "stanford-bunny.obj")
@@ -360,11 +421,15 @@ def main(argv: list[str] | None = None) -> int:
         row = _in_fresh_process(case)
         rows.append(row)
         print(
-            f"  {row['section']:<8} {row['method']:<8} {row['mesh']:<22} "
+            f"  {row['section']:<8} {row['method']:<12} {row['mesh']:<22} "
             f"n={row.get('n', row.get('counts'))}: "
             f"{row['seconds']:.2f} s, {row['peak_memory_mb']:.0f} MB",
             file=sys.stderr,
         )
+    if "startup" not in args.skip:
+        for row in startup_rows(args.quick):
+            rows.append(row)
+            print(f"  {row['section']:<8} {row['what']:<30}: {row['seconds']:.2f} s", file=sys.stderr)
     summary: dict = {}
     scaling = [r for r in rows if r["section"] == "scaling"]
     if len(scaling) >= 2:

@@ -10,20 +10,48 @@ The main entry point is :func:`sample`::
     two.classes
 """
 
-from .api import image_density, sample
-from .classes import ClassSpec, class_spec
-from .sampler import SamplerConfig, SampleResult
-from .surface import Surface, make_surface, planar_rectangle, unit_square
+from typing import TYPE_CHECKING
+
+from ._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .api import image_density, sample
+    from .classes import ClassSpec, class_spec
+    from .convert import as_surface
+    from .sampler import FAST_CONFIG, SamplerConfig, SampleResult
+    from .surface import Surface, make_surface, planar_rectangle, unit_square
+
+# The names below import on first use (PEP 562), so that ``import surfwbn`` and the command
+# line's ``--help`` do not load scipy and numba: ``surfwbn.sample`` imports surfwbn.api.
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "sample": ".api",
+        "image_density": ".api",
+        "as_surface": ".convert",
+        "ClassSpec": ".classes",
+        "class_spec": ".classes",
+        "SamplerConfig": ".sampler",
+        "FAST_CONFIG": ".sampler",
+        "SampleResult": ".sampler",
+        "Surface": ".surface",
+        "make_surface": ".surface",
+        "planar_rectangle": ".surface",
+        "unit_square": ".surface",
+    },
+)
 
 __all__ = [
     "sample",
     "SampleResult",
     "SamplerConfig",
+    "FAST_CONFIG",
     "ClassSpec",
     "class_spec",
     "image_density",
     "Surface",
     "make_surface",
+    "as_surface",
     "planar_rectangle",
     "unit_square",
 ]

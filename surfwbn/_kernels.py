@@ -50,6 +50,9 @@ __all__ = [
     "lattice_pieces",
     "grid_clusters",
     "empty_radii",
+    "kernels_cached",
+    "compiled_kernels",
+    "warm_up",
 ]
 
 
@@ -591,3 +594,76 @@ def empty_radii(planar: np.ndarray, half_square: np.ndarray, directions: np.ndar
             out,
         )
     return out
+
+
+def _dispatchers() -> dict:
+    # the kernels Python calls, by name: the inlined helpers are compiled into their callers
+    if not AVAILABLE:
+        return {}
+    from numba.core.registry import CPUDispatcher
+
+    found = {name: value for name, value in globals().items() if isinstance(value, CPUDispatcher)}
+    return {name: kernel for name, kernel in found.items() if kernel.targetoptions.get("inline") != "always"}
+
+
+def kernels_cached() -> bool:
+    """Whether every kernel has a compiled version in numba's on-disk cache, checked without compiling.
+
+    True without numba (nothing to compile). The check reads each kernel's cache index, which
+    numba keys to this source file and numba version; where a cache cannot be read, False.
+    A False means the first sampling run compiles the kernels, about 10 s (see :func:`warm_up`).
+    """
+    try:
+        return all(kernel._cache._cache_file._load_index() for kernel in _dispatchers().values())
+    except Exception:  # noqa: BLE001 - numba's private cache layout; unknown counts as absent
+        return False
+
+
+def compiled_kernels() -> dict[str, int]:
+    """The number of compiled signatures of each kernel in this process, by name."""
+    return {name: len(kernel.signatures) for name, kernel in _dispatchers().items()}
+
+
+def warm_up() -> dict[str, int]:
+    """Compile every kernel (or load it from numba's cache) on tiny inputs, so later runs start at once.
+
+    Runs the sampler on the unit square, a small mesh with crease features and a point cloud
+    (a few hundred samples each), and the incremental neighbour update directly, since a
+    run that small never takes it. ``make setup`` calls it once after installing; the kernels
+    are cached on disk (numba's ``cache=True``), so it is quick when they are already there.
+
+    Returns
+    -------
+    dict of str to int
+        :func:`compiled_kernels` afterwards: every kernel has at least one signature.
+    """
+    if not AVAILABLE:
+        return {}
+    from . import cost
+    from .api import sample
+    from .io import bundled_mesh_path, load_surface
+    from .pointcloud import make_point_surface
+    from .surface import unit_square
+
+    sample(unit_square(), 64, seed=0)
+    mesh = load_surface(bundled_mesh_path())
+    cloud = sample(mesh, 400, seed=0).points
+    sample(make_point_surface(cloud), 64, seed=0)
+    _warm_merged_rows(cost, np.random.default_rng(0))
+    return compiled_kernels()
+
+
+def _warm_merged_rows(cost, rng: np.random.Generator) -> None:
+    # surfwbn.cost.refreshed_table's incremental path, on a table too small for it to choose
+    samples = rng.random((50, 3))
+    quads = rng.random((200, 3))
+    table = cost.neighbour_table(samples, quads, 0.3, slack=0.05)
+    moved = np.zeros(len(samples), dtype=bool)
+    moved[:3] = True
+    movers = np.flatnonzero(moved).astype(table.indices.dtype)
+    from scipy.spatial import cKDTree
+
+    found_sample, found_row = cost._search_pairs(
+        cKDTree(samples[movers]), movers, table.search_radius, cost.quad_trees(quads), movers=True
+    )
+    cost._merged_rows(table, moved, found_sample, found_row, samples, quads)

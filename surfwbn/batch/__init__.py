@@ -10,11 +10,14 @@ and appends one line per shape to ``manifest.jsonl`` in the output folder:
 folder), ``status`` (``done`` or ``failed``), ``error``, ``settings``, ``seconds`` and
 ``cpu_seconds`` (on the worker), ``finished`` (UTC time), ``points``, ``quality`` (δ_min,
 δ_avg, percentiles, iterations, energy), ``normalization`` (centre and scale, with
-``unit-sphere``) and ``worker``.
+``unit-sphere``), ``worker``, and ``output_bytes`` and ``output_sha256`` of the written output.
+A shape that fails (a bad mesh, a memory refusal, an output that cannot be written) is
+recorded ``failed`` and the batch goes on.
 
-A rerun reads the manifest and skips every shape whose output exists and whose record has
-the same input hash (the settings must be those of the earlier run, or the run is refused);
-a shape that failed is skipped too unless ``retry_failed``. The manifest keeps one line per
+A rerun reads the manifest and skips every shape whose output has the size and SHA-256 its
+record gives (a truncated output is sampled again) and whose record has the same input hash
+(the settings must be those of the earlier run, or the run is refused); a shape that failed
+is skipped too unless ``retry_failed``. The manifest keeps one line per
 shape: it is compacted when a batch opens the folder and when it ends, and a line torn by a
 killed run is dropped. The workers read the meshes by path, so on a cluster of several
 machines the inputs must be on a filesystem they share; only this process writes.
@@ -24,23 +27,52 @@ shapes, the manifest and the plan), ``worker`` (the task of one shape), ``lock``
 folder), ``client`` (the Dask cluster), ``run`` (the run loop, :func:`sample_batch`).
 """
 
-from .client import dask_client
-from .lock import check_output_folder, output_folder
-from .manifest import (
-    MANIFEST_NAME,
-    BatchPlan,
-    ShapeTask,
-    check_settings,
-    file_sha256,
-    find_shapes,
-    open_manifest,
-    plan_batch,
-    read_manifest,
-    write_manifest,
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .client import dask_client
+    from .lock import check_output_folder, output_folder
+    from .manifest import (
+        MANIFEST_NAME,
+        BatchPlan,
+        ShapeTask,
+        check_settings,
+        file_sha256,
+        find_shapes,
+        open_manifest,
+        plan_batch,
+        read_manifest,
+        write_manifest,
+    )
+    from .run import BatchSummary, run_batch, sample_batch
+    from .settings import BATCH_CONFIG, FORMATS, NORMALIZATIONS, BatchSettings
+    from .worker import ShapeSamples, normalize_unit_sphere, sample_shape
+
+# Imported on first use (PEP 562): the command line reads BATCH_CONFIG without loading Dask.
+_MODULES = {
+    ".client": ("dask_client",),
+    ".lock": ("check_output_folder", "output_folder"),
+    ".manifest": (
+        "MANIFEST_NAME",
+        "BatchPlan",
+        "ShapeTask",
+        "check_settings",
+        "file_sha256",
+        "find_shapes",
+        "open_manifest",
+        "plan_batch",
+        "read_manifest",
+        "write_manifest",
+    ),
+    ".run": ("BatchSummary", "run_batch", "sample_batch"),
+    ".settings": ("BATCH_CONFIG", "FORMATS", "NORMALIZATIONS", "BatchSettings"),
+    ".worker": ("ShapeSamples", "normalize_unit_sphere", "sample_shape"),
+}
+__getattr__, __dir__ = lazy_exports(
+    __name__, {name: module for module, names in _MODULES.items() for name in names}
 )
-from .run import BatchSummary, run_batch, sample_batch
-from .settings import BATCH_CONFIG, FORMATS, NORMALIZATIONS, BatchSettings
-from .worker import ShapeSamples, normalize_unit_sphere, sample_shape
 
 __all__ = [
     "MANIFEST_NAME",

@@ -29,16 +29,54 @@ Modules: ``config`` (settings), ``problem`` (the problem, state and result types
 ``iteration`` (one step), ``run`` (the driver).
 """
 
-from .config import PLANAR_EPS, SURFACE_EPS, SamplerConfig, config_for, default_eps
-from .iteration import desired_centroids, separate_close_pairs, step
-from .memory import memory_estimate
-from .preparation import prepare
-from .problem import SampleResult, SamplerState, SamplingProblem, SeedLike, quadrature_masses_of
-from .run import finish_run, result_from_state, sample_surface
-from .start import initial_state
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .config import (
+        FAST_CONFIG,
+        PLANAR_EPS,
+        QUALITIES,
+        SURFACE_EPS,
+        SamplerConfig,
+        config_for,
+        default_eps,
+    )
+    from .iteration import desired_centroids, separate_close_pairs, step
+    from .memory import check_memory, memory_estimate
+    from .preparation import prepare
+    from .problem import SampleResult, SamplerState, SamplingProblem, SeedLike, quadrature_masses_of
+    from .run import SamplingWarning, finish_run, result_from_state, sample_surface
+    from .start import initial_state
+
+# Imported on first use (PEP 562): the settings (``config``) load without scipy and numba,
+# so that the command line builds its help texts from SamplerConfig cheaply.
+_MODULES = {
+    ".config": (
+        "FAST_CONFIG",
+        "QUALITIES",
+        "PLANAR_EPS",
+        "SURFACE_EPS",
+        "SamplerConfig",
+        "config_for",
+        "default_eps",
+    ),
+    ".iteration": ("desired_centroids", "separate_close_pairs", "step"),
+    ".memory": ("memory_estimate", "check_memory"),
+    ".preparation": ("prepare",),
+    ".problem": ("SampleResult", "SamplerState", "SamplingProblem", "SeedLike", "quadrature_masses_of"),
+    ".run": ("SamplingWarning", "finish_run", "result_from_state", "sample_surface"),
+    ".start": ("initial_state",),
+}
+__getattr__, __dir__ = lazy_exports(
+    __name__, {name: module for module, names in _MODULES.items() for name in names}
+)
 
 __all__ = [
     "SamplerConfig",
+    "FAST_CONFIG",
+    "QUALITIES",
     "SamplingProblem",
     "SamplerState",
     "SampleResult",
@@ -50,6 +88,8 @@ __all__ = [
     "separate_close_pairs",
     "sample_surface",
     "memory_estimate",
+    "check_memory",
+    "SamplingWarning",
     "result_from_state",
     "desired_centroids",
     "quadrature_masses_of",

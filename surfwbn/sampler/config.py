@@ -3,16 +3,29 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from .._validate import positive_float, positive_int
-from ..geodesic import METRICS
-from ..pointcloud import PointSurface
-from ..surface import Surface
 
-__all__ = ["SamplerConfig", "PLANAR_EPS", "SURFACE_EPS", "default_eps", "config_for"]
+if TYPE_CHECKING:
+    from ..pointcloud import PointSurface
+    from ..surface import Surface
+
+# The metrics of surfwbn.geodesic (which imports scipy's graph code): spelt out here so that
+# the settings load without it; tests check that the two agree.
+METRICS = ("euclidean", "geodesic")
+
+__all__ = [
+    "SamplerConfig",
+    "FAST_CONFIG",
+    "QUALITIES",
+    "PLANAR_EPS",
+    "SURFACE_EPS",
+    "default_eps",
+    "config_for",
+]
 
 
 @dataclass(frozen=True)
@@ -84,7 +97,7 @@ class SamplerConfig:
         if self.eps is not None:
             positive_float(self.eps, "eps")
         theta = float(self.theta)
-        if not (np.isfinite(theta) and 0 < theta < 2):
+        if not (math.isfinite(theta) and 0 < theta < 2):
             raise ValueError(f"theta must lie in (0, 2), got {self.theta!r}")
         if not 0 <= float(self.momentum) < 1:
             raise ValueError(f"momentum must lie in [0, 1), got {self.momentum!r}")
@@ -129,6 +142,16 @@ class SamplerConfig:
         return 16 if n_classes == 1 else 80
 
 
+#: Settings that trade a little regularity for about half the time (one class): a coarser
+#: quadrature (6 rather than 8 points per sample), 8 outer iterations rather than 16, and the
+#: separation of close pairs after the last 4 only. Fixed, not tuned per mesh; the
+#: measurements that chose them are in docs/design.md.
+FAST_CONFIG = SamplerConfig(quad_ratio=1 / 6, max_iter=8, separate_last=4)
+
+#: The named settings of ``--quality``: the defaults, and :data:`FAST_CONFIG`.
+QUALITIES: dict[str, SamplerConfig] = {"default": SamplerConfig(), "fast": FAST_CONFIG}
+
+
 # The default eps of a planar rectangle (the paper's Table I row eps = 1/150 on the unit
 # square) and of a curved surface or point cloud, whose quadrature is less regular than a
 # grid and blurs a little more; a smaller eps still lets the two sides of thin parts close in.
@@ -148,6 +171,8 @@ def default_eps(surface: Surface | PointSurface) -> float:
     float
         ``PLANAR_EPS`` (0.25) for a planar rectangle, ``SURFACE_EPS`` (0.22) otherwise.
     """
+    from ..surface import Surface
+
     planar = isinstance(surface, Surface) and surface.planar_extent is not None
     return PLANAR_EPS if planar else SURFACE_EPS
 
