@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+import trimesh
+from scipy.spatial import cKDTree
 
 from surfwbn.apps.reconstruction import poisson_reconstruct
 from surfwbn.cli import main
@@ -14,7 +16,7 @@ def _sphere(n, seed=0):
 
 def test_poisson_of_a_sphere_is_one_closed_piece_on_it():
     points = _sphere(3000)
-    mesh = poisson_reconstruct(points, points, depth=6, density_quantile=0.0)
+    mesh = poisson_reconstruct(points, points, depth=6, density_cut=0.0)
     radius = np.linalg.norm(mesh.vertices, axis=1)
     assert np.abs(radius - 1).max() < 0.05
     assert mesh.components == 1 and mesh.watertight
@@ -24,8 +26,6 @@ def test_far_pieces_and_small_components_are_trimmed():
     points = _sphere(3000)
     mesh = poisson_reconstruct(points, points, depth=6)
     # every face near the data; no piece below 1 % of the area
-    from scipy.spatial import cKDTree
-
     spacing = cKDTree(points).query(points, k=2)[0][:, 1].mean()
     centroids = mesh.vertices[mesh.faces].mean(axis=1)
     assert cKDTree(points).query(centroids)[0].max() <= 4 * spacing
@@ -36,7 +36,8 @@ def test_far_pieces_and_small_components_are_trimmed():
     ("options", "message"),
     [
         ({"depth": 0}, "depth must be"),
-        ({"density_quantile": 1.0}, "density_quantile"),
+        ({"density_cut": -1.0}, "density_cut must be a finite number >= 0"),
+        ({"density_cut": float("nan")}, "density_cut"),
         ({"min_component": -1}, "min"),
     ],
 )
@@ -81,6 +82,11 @@ def test_reconstruct_command_end_to_end(tmp_path, noisy_cloud, capsys):
     assert np.median(distance_to_mesh(spot, mesh.vertices)) < 0.01 * diagonal
     captured = capsys.readouterr()
     assert "faces in" in captured.out and "sampling" in captured.out and "poisson" in captured.out
+    # a closed scan: the density trimming leaves Poisson's closed surface closed (a stray
+    # bubble may go as a small piece), and the summary says what went
+    assert "low density" not in captured.out and ", watertight ->" in captured.out
+    assert "nothing trimmed" in captured.out or "in small pieces)" in captured.out
+    assert trimesh.Trimesh(mesh.vertices, mesh.faces, process=False).is_watertight
 
 
 @pytest.mark.slow
@@ -102,8 +108,54 @@ def test_reconstruct_refuses_bad_input(tmp_path, capsys):
         (["-n", "300", "-o", str(tmp_path / "missing" / "mesh.ply")], "folder does not exist"),
         (["-n", "600", "-o", str(out)], "fewer than 4 N"),
         (["-n", "300", "-o", str(out), "--depth", "0"], "depth must lie"),
+        (["-n", "300", "-o", str(out), "--trim", "-1"], "--trim must be a finite number >= 0"),
     ]:
         assert main(["reconstruct", str(tmp_path / "cloud.xyz"), *args, "-q"]) == 1
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and message in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cloud.xyz"]
+
+
+def _scan(vertices, faces, **options):
+    from data_gen.scans import make_scan
+
+    # 12,000 points with noise 0.5 % of the diagonal: small enough for depth 6 in a second
+    return make_scan(vertices, faces, 12000, noise=0.005, seed=0, **options)
+
+
+def _border(mesh) -> tuple[int, np.ndarray]:
+    """The number of boundary loops of a reconstruction and its boundary vertices."""
+    loops = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False).outline().entities
+    border = np.unique(np.concatenate([loop.points for loop in loops])) if len(loops) else np.zeros(0, int)
+    return len(loops), mesh.vertices[border]
+
+
+def test_a_noisy_closed_scan_reconstructs_watertight_by_default(spot):
+    scan = _scan(spot.vertices, spot.faces)
+    mesh = poisson_reconstruct(scan.points, scan.normals, depth=6)
+    assert trimesh.Trimesh(mesh.vertices, mesh.faces, process=False).is_watertight and mesh.watertight
+    assert mesh.trimmed_faces == 0 and mesh.trim_summary() == "nothing trimmed"
+    assert len(mesh.faces) == mesh.raw_faces and mesh.components == 1
+
+
+def test_an_open_scan_is_trimmed_where_its_data_ends(spot):
+    from data_gen.meshes import bumpy_plane
+
+    for (vertices, faces), holes in [((spot.vertices, spot.faces), 2), (bumpy_plane(), 0)]:
+        scan = _scan(vertices, faces, holes=holes, hole_radius=0.08)
+        tree = cKDTree(scan.points)
+        spacing = tree.query(scan.points, k=2)[0][:, 1].mean()
+        trimmed = poisson_reconstruct(scan.points, scan.normals, depth=6)
+        untrimmed = poisson_reconstruct(scan.points, scan.normals, depth=6, density_cut=0)
+        assert trimmed.trimmed["density"] > 0 and not trimmed.watertight
+        assert trimmed.trim_summary().startswith(f"trimmed {trimmed.trimmed_faces} faces (")
+        # one boundary loop per hole (the plane: its outline), near the data's edge: the
+        # distance trimming alone leaves a skin about four spacings wide over the hole
+        loops, border = _border(trimmed)
+        assert loops == max(holes, 1)
+        edge, skin = np.median(tree.query(border)[0]), np.median(tree.query(_border(untrimmed)[1])[0])
+        assert skin > 3 * spacing and edge < 0.75 * skin
+        assert len(trimmed.faces) < len(untrimmed.faces)
+    # the plane's area comes out within a few per cent of the truth (the skin adds ~13 %)
+    truth = trimesh.Trimesh(*bumpy_plane(), process=False).area
+    assert abs(trimesh.Trimesh(trimmed.vertices, trimmed.faces, process=False).area - truth) < 0.08 * truth
