@@ -214,3 +214,152 @@ def test_bad_point_clouds_give_one_line_and_no_output(tmp_path, cloud_file, caps
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and re.search(message, err), err
     assert not out.exists()
+
+
+def _one_line_error(capsys, argv, status=1) -> str:
+    assert main(argv) == status
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and "Warning" not in err, err
+    return err
+
+
+@pytest.mark.parametrize("command", ["sample", "reconstruct"])
+def test_a_negative_seed_is_refused_naming_the_option_and_the_range(tmp_path, capsys, command):
+    with pytest.raises(SystemExit) as caught:
+        main([command, "x.xyz", "-n", "10", "-o", str(tmp_path / "o.ply"), "--seed", "-1"])
+    assert caught.value.code == 2
+    err = capsys.readouterr().err
+    assert re.fullmatch(r".*argument --seed: expected an integer >= 0, got -1\n", err)
+
+
+@pytest.mark.parametrize(("face", "vertex"), [("1 2 -5", "-5"), ("1 2 9", "9")])
+def test_an_obj_face_index_out_of_range_names_the_file_and_the_range(tmp_path, capsys, face, vertex):
+    mesh = tmp_path / "bad.obj"
+    mesh.write_text(f"v 0 0 0\nv 1 0 0\nv 0 1 0\nf {face}\n")
+    err = _one_line_error(capsys, ["sample", str(mesh), "-n", "10", "-o", str(tmp_path / "o.npz")])
+    assert f"bad.obj: a face refers to vertex {vertex}, but the file has 3 vertices" in err
+    assert "1..3, or -3..-1" in err
+
+
+def test_huge_coordinates_are_one_line_and_no_overflow_warning(tmp_path, capsys):
+    mesh = tmp_path / "huge.obj"
+    corners = "v 0 0 0\nv 1e200 0 0\nv 0 1e200 0\nv 0 0 1e200\n"
+    mesh.write_text(corners + "f 1 2 3\nf 1 3 4\nf 1 4 2\nf 2 4 3\n")
+    err = _one_line_error(capsys, ["sample", str(mesh), "-n", "10", "-o", str(tmp_path / "o.npz")])
+    assert "within ±1e+150" in err and "1e+200" in err
+
+
+def test_a_four_column_xyz_is_refused_with_the_accepted_column_counts(tmp_path, capsys):
+    table = tmp_path / "four.xyz"
+    rng = np.random.default_rng(0)
+    np.savetxt(table, np.column_stack([rng.random((30, 2)), np.zeros(30), np.ones(30)]))
+    err = _one_line_error(capsys, ["analyze", str(table), "--square"])
+    assert "four.xyz" in err and "3 (x y z), 6 (and nx ny nz)" in err and "got 4" in err
+
+
+def test_one_point_per_class_prints_no_warning(tmp_path, capsys):
+    points = tmp_path / "two.csv"
+    points.write_text("x,y,c\n0.1,0.2,a\n0.5,0.5,b\n")
+    err = _one_line_error(
+        capsys, ["abstract", str(points), "--label-column", "c", "-n", "1", "-o", str(tmp_path / "r.csv")]
+    )
+    assert "need at least" in err and not (tmp_path / "r.csv").exists()
+
+
+def test_a_warning_in_a_command_is_one_line(tmp_path, capsys, monkeypatch):
+    import warnings
+
+    import surfwbn.cli.sample
+
+    def warns(args):
+        np.ones(1) / np.zeros(1)
+        warnings.warn("first line\nsecond line", UserWarning, stacklevel=1)
+        return 0
+
+    monkeypatch.setattr(surfwbn.cli.sample, "run", warns)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        assert main(["sample", "--square", "-n", "5", "-o", str(tmp_path / "o.npz")]) == 0
+    err = capsys.readouterr().err
+    assert err == (
+        "surfwbn sample: warning: divide by zero encountered in divide\nsurfwbn sample: warning: first line\n"
+    )
+
+
+def _parsed(argv: list[str]):
+    from surfwbn.cli import _build_parser
+
+    return _build_parser().parse_args(argv)
+
+
+@pytest.mark.parametrize("counts", ["100", "100,100"])
+def test_batch_and_sample_share_their_sampler_defaults(counts):
+    # the same iteration cap (16, or 80 with several classes), seed and metric unless told otherwise
+    pytest.importorskip("distributed")
+    from surfwbn.batch import BATCH_CONFIG, BatchSettings
+    from surfwbn.cli._common import sampler_config
+    from surfwbn.cli.sample import _config_from
+    from surfwbn.sampler import SamplerConfig
+
+    n_classes = len(counts.split(","))
+    sample = _parsed(["sample", "-n", counts, "-o", "x.npz"])
+    batch = _parsed(["batch", "*.obj", "-n", counts, "-o", "out"])
+    sample_config, batch_config = _config_from(sample), sampler_config(batch, base=BATCH_CONFIG)
+    assert batch_config.iteration_cap(n_classes) == sample_config.iteration_cap(n_classes)
+    assert batch_config.iteration_cap(n_classes) == SamplerConfig().iteration_cap(n_classes)
+    assert batch_config.metric == sample_config.metric and batch.seed == sample.seed == 0
+    settings = BatchSettings(n=batch.count[0] if n_classes == 1 else tuple(batch.count), config=batch_config)
+    assert settings.as_dict()["max_iter"] == SamplerConfig().iteration_cap(
+        n_classes
+    )  # what the manifest says
+    explicit = _parsed(
+        ["batch", "*.obj", "-n", counts, "-o", "out", "--max-iter", "7", "--metric", "geodesic"]
+    )
+    config = sampler_config(explicit, base=BATCH_CONFIG)
+    assert config.iteration_cap(n_classes) == 7 and config.metric == "geodesic"
+
+
+def test_api_default_seed_gives_the_same_samples_twice():
+    import surfwbn
+
+    first, second = (surfwbn.sample(surfwbn.unit_square(), 40, max_iter=3) for _ in range(2))
+    np.testing.assert_array_equal(first.points, second.points)
+    assert first.seed == 0  # the command line's default too
+    fresh = surfwbn.sample(surfwbn.unit_square(), 40, max_iter=3, seed=None)
+    assert fresh.seed is None and not np.array_equal(fresh.points, first.points)
+
+
+@pytest.mark.parametrize(
+    ("seed", "error"), [(-1, ValueError), (1.5, TypeError), ("0", TypeError), (True, ValueError)]
+)
+def test_api_bad_seed_is_one_line_naming_the_seed(seed, error):
+    import surfwbn
+
+    message = (
+        rf"^seed must be None, a non-negative integer or a numpy Generator, got {re.escape(repr(seed))}$"
+    )
+    with pytest.raises(error, match=message):
+        surfwbn.sample(surfwbn.unit_square(), 40, max_iter=3, seed=seed)
+
+
+def test_every_public_seed_defaults_to_zero():
+    # the package's rule: the same call gives the same output; None asks for a fresh seed
+    import inspect
+
+    from surfwbn.analysis import reference
+    from surfwbn.api import sample
+    from surfwbn.apps import abstract, placement, stipple
+    from surfwbn.sampler import initial_state, sample_surface
+
+    functions = [
+        sample,
+        sample_surface,
+        initial_state,
+        placement.place_objects,
+        placement.random_tangent_frames,
+    ]
+    functions += [stipple.stipple_image, abstract.abstract_scatter]
+    functions += [reference.random_square, reference.jittered_grid, reference.dart_throwing]
+    functions += [reference.random_on_surface]
+    for function in functions:
+        assert inspect.signature(function).parameters["seed"].default == 0, function.__qualname__

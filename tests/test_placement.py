@@ -13,6 +13,7 @@ from surfwbn.apps.placement import (
 )
 from surfwbn.cli import main
 from surfwbn.io import bundled_mesh_path, load_surface
+from surfwbn.sampler import SamplerConfig
 from surfwbn.surface import unit_square
 from tests.conftest import distance_to_mesh
 
@@ -132,7 +133,7 @@ def test_place_command_writes_arrays_scene_and_picture(tmp_path, tetrahedron):
 
     out, scene, png = tmp_path / "placed.npz", tmp_path / "scene.ply", tmp_path / "placed.png"
     instances = ",".join([str(tetrahedron)] * 2)
-    args = ["place", str(bundled_mesh_path()), "--classes", "10,40", "-o", str(out), "--max-iter", "10", "-q"]
+    args = ["place", str(bundled_mesh_path()), "-n", "10,40", "-o", str(out), "--max-iter", "10", "-q"]
     assert main(args + ["--instances", instances, "--out-scene", str(scene), "--png", str(png)]) == 0
     with np.load(out) as data:
         assert np.bincount(data["classes"]).tolist() == [10, 40]
@@ -170,3 +171,28 @@ def test_place_bad_instances_write_nothing(tmp_path, tetrahedron, capsys, extra,
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and err.startswith("surfwbn place: error:")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.obj", "tet.obj"]
+
+
+def test_place_takes_n_like_sample_and_still_reads_classes(tmp_path):
+    # -n is the count option of every command; --classes, its older name, gives the same placement
+    outputs = []
+    for option in ("-n", "--classes"):
+        out = tmp_path / f"placed{len(outputs)}.npz"
+        argv = ["place", str(bundled_mesh_path()), option, "6,12", "-o", str(out), "--max-iter", "3", "-q"]
+        assert main(argv) == 0
+        with np.load(out) as data:
+            outputs.append({name: data[name] for name in ("classes", "points", "tangents")})
+    assert np.bincount(outputs[0]["classes"]).tolist() == [6, 12]
+    for name in outputs[0]:
+        np.testing.assert_array_equal(outputs[0][name], outputs[1][name])
+
+
+def test_place_objects_default_seed_repeats_and_a_bad_seed_is_named():
+    config = SamplerConfig(max_iter=3)
+    first, second = (place_objects(unit_square(), [4, 8], config=config) for _ in range(2))
+    np.testing.assert_array_equal(first.points, second.points)
+    np.testing.assert_array_equal(first.tangents, second.tangents)
+    with pytest.raises(
+        ValueError, match=r"^seed must be None, a non-negative integer or a numpy Generator, got -1$"
+    ):
+        place_objects(unit_square(), [4, 8], config=config, seed=-1)

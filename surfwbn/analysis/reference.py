@@ -1,6 +1,6 @@
 """Reference point sets with known spacing and spectra, to compare samplers against.
 
-All are seeded (``seed``: None, int or numpy Generator; one generator per call) and live on
+All are seeded (``seed``: 0 by default, None for a fresh seed, an int or a numpy Generator) and live on
 the unit square, seen as a torus where that matters, except :func:`random_on_surface`.
 """
 
@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validate import random_generator
 from ..surface import Surface
 
 __all__ = ["hex_lattice", "random_square", "jittered_grid", "dart_throwing", "random_on_surface"]
@@ -26,12 +27,12 @@ def hex_lattice(columns: int = 26, rows: int = 30) -> np.ndarray:
     return np.column_stack([((i + 0.5 * (j % 2)) / columns).ravel(), (j / rows).ravel()])
 
 
-def random_square(n: int, *, seed=None) -> np.ndarray:
+def random_square(n: int, *, seed=0) -> np.ndarray:
     """n uniform random points in the unit square, shape (n, 2)."""
-    return np.random.default_rng(seed).random((n, 2))
+    return random_generator(seed).random((n, 2))
 
 
-def jittered_grid(side: int, *, jitter: float = 1.0, seed=None) -> np.ndarray:
+def jittered_grid(side: int, *, jitter: float = 1.0, seed=0) -> np.ndarray:
     """One point per cell of a side x side grid, moved uniformly by up to ``jitter`` / 2 cells.
 
     Two points are never closer than (1 - jitter) / side (neighbouring cells' points are
@@ -41,13 +42,13 @@ def jittered_grid(side: int, *, jitter: float = 1.0, seed=None) -> np.ndarray:
     -------
     (side^2, 2) float array
     """
-    rng = np.random.default_rng(seed)
+    rng = random_generator(seed)
     i, j = np.meshgrid(np.arange(side), np.arange(side))
     centre = (np.column_stack([i.ravel(), j.ravel()]) + 0.5) / side
     return centre + (rng.random(centre.shape) - 0.5) * jitter / side
 
 
-def dart_throwing(n: int, radius: float, *, seed=None, max_attempts: int | None = None) -> np.ndarray:
+def dart_throwing(n: int, radius: float, *, seed=0, max_attempts: int | None = None) -> np.ndarray:
     """Dart throwing on the unit torus: uniform candidates kept if no kept point is within ``radius``.
 
     Stops at n points or after ``max_attempts`` candidates (default 2000 n), whichever is
@@ -71,7 +72,7 @@ def dart_throwing(n: int, radius: float, *, seed=None, max_attempts: int | None 
     >>> len(points), bool(pdist(points).min() >= 0.05)
     (200, True)
     """
-    rng = np.random.default_rng(seed)
+    rng = random_generator(seed)
     cells = max(int(1.0 / radius), 1)  # a cell side >= radius: conflicts are in the 3 x 3 block
     grid: dict[tuple[int, int], list[int]] = {}
     kept = np.empty((n, 2))
@@ -107,7 +108,7 @@ def dart_throwing(n: int, radius: float, *, seed=None, max_attempts: int | None 
     return kept[:count].copy()
 
 
-def random_on_surface(surface: Surface, n: int, *, seed=None) -> tuple[np.ndarray, np.ndarray]:
+def random_on_surface(surface: Surface, n: int, *, seed=0) -> tuple[np.ndarray, np.ndarray]:
     """n uniform random points on a surface (faces by area, uniform barycentric coordinates).
 
     Returns
@@ -115,7 +116,7 @@ def random_on_surface(surface: Surface, n: int, *, seed=None) -> tuple[np.ndarra
     points : (n, 3) float array
     face_index : (n,) int array
     """
-    rng = np.random.default_rng(seed)
+    rng = random_generator(seed)
     face = rng.choice(len(surface.faces), size=n, p=surface.face_areas / surface.area)
     a, b = rng.random(n), rng.random(n)
     flip = a + b > 1

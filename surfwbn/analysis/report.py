@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._progress import stage
 from .._validate import points_array
 from ..projection import SurfaceProjector, build_projector, project
 from ..surface import RefinedSurface, Surface, refine
@@ -25,6 +26,7 @@ from .spacing import (
     interior_mask_square,
     orientational_order,
     relative_radius,
+    same_sheet_stats,
     spacing_stats,
 )
 
@@ -92,17 +94,29 @@ def _boundary_points(surface: Surface, spacing: float) -> np.ndarray:
     return a[edge] + t[:, None] * (b[edge] - a[edge])
 
 
-def make_domain(surface: Surface, n: int, *, square: bool = False) -> Domain:
+@stage("analysis set-up")
+def make_domain(surface: object, n: int, *, square: bool = False) -> Domain:
     """Prepare ``surface`` for analysing ``n`` samples.
 
     Parameters
     ----------
-    surface : Surface
+    surface : Surface, path, or a trimesh, Open3D or PyVista mesh, or a (V, F) pair
+        A triangle mesh in any form :func:`surfwbn.convert.as_surface` takes.
     n : int
         Largest number of samples to be analysed on it (sets the refinement).
     square : bool
         The surface is the unit square of the 2D setting.
+
+    Raises
+    ------
+    TypeError
+        If ``surface`` is not a mesh (the analysis measures cells on triangles).
     """
+    from ..convert import as_surface
+
+    surface = as_surface(surface)
+    if not isinstance(surface, Surface):
+        raise TypeError("make_domain needs a triangle mesh, got a point cloud")
     d_hex = hex_spacing(surface.area, n)
     pieces = refine(surface, np.sqrt(surface.area / (PIECES_PER_SAMPLE * n)) * 1.5)
     return Domain(
@@ -186,6 +200,10 @@ class SetAnalysis:
         On the square: radial power, nu_eff, Omega, periodogram, anisotropy.
     dda : DifferentialSpectrum or None
         On other surfaces: the differential domain spectrum.
+    same_sheet : SpacingStats or None
+        Nearest-neighbour spacing among the samples whose normals agree (see
+        :func:`surfwbn.analysis.same_sheet_stats`): on a part thinner than the spacing,
+        the spacing along each side rather than across the part.
     """
 
     name: str
@@ -199,6 +217,7 @@ class SetAnalysis:
     distance_mean: float
     plane: PlaneSpectrum | None
     dda: DifferentialSpectrum | None
+    same_sheet: SpacingStats | None = None
 
     def summary(self) -> dict:
         """The scalar statistics, JSON-ready (None where a statistic is undefined)."""
@@ -208,6 +227,8 @@ class SetAnalysis:
             "delta_min": self.spacing.delta_min,
             "delta_avg": self.spacing.delta_avg,
             "delta_p01": self.spacing.p01,
+            "same_sheet_delta_min": None if self.same_sheet is None else self.same_sheet.delta_min,
+            "same_sheet_delta_avg": None if self.same_sheet is None else self.same_sheet.delta_avg,
             "d_hex": self.spacing.d_hex,
             "relative_radius": self.relative_radius,
             "q6": self.orientational_order,
@@ -296,6 +317,7 @@ def analyze_points(
     if mask is not None and mask.sum() < 2:
         mask = None
     spacing = spacing_stats(points, surface.area, mask=mask)
+    same_sheet = same_sheet_stats(points, normals, surface.area, mask=mask)
     # one nearest-sample query serves capacity (as capacity_stats) and coverage radius
     gap, owner = cKDTree(points).query(domain.pieces.centroids, k=1)
     captured = np.bincount(owner, weights=domain.pieces.areas, minlength=n)
@@ -308,7 +330,7 @@ def analyze_points(
     plane = dda = None
     if domain.square:
         order = orientational_order(points[:, :2], periodic=True)
-        plane = plane_spectrum(points[:, :2])
+        plane = stage("spectrum")(plane_spectrum)(points[:, :2])
     else:
         order = orientational_order(points, normals)
         reach = window * d_hex
@@ -316,7 +338,7 @@ def analyze_points(
             reach *= float(np.sqrt(1.0 / (np.min(density) * np.mean(1.0 / density))))
         anchors = boundary_distance(domain, points) > reach
         if anchors.any():
-            dda = differential_spectrum(
+            dda = stage("spectrum")(differential_spectrum)(
                 points,
                 normals,
                 surface.area,
@@ -337,4 +359,5 @@ def analyze_points(
         distance_mean=float(on_surface.distance.mean() / d_hex),
         plane=plane,
         dda=dda,
+        same_sheet=same_sheet,
     )

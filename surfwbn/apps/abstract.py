@@ -22,11 +22,7 @@ from .._validate import positive_float
 from ..classes import point_measures
 from ..sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, config_for, sample_surface
 from ..surface import planar_rectangle
-
-#: The sampler settings of an abstraction: a plain barycentric step (θ = 0.8) and ε = 0.2.
-#: The targets are random point sets, on which the over-relaxed default step lets a few
-#: representatives of one class close in on each other.
-ABSTRACTION_CONFIG = SamplerConfig(eps=0.2, theta=0.8)
+from .presets import ABSTRACTION_CONFIG
 
 __all__ = ["Abstraction", "abstract_scatter", "representative_counts", "point_effective_area"]
 
@@ -148,6 +144,8 @@ def point_effective_area(points: np.ndarray, masses: np.ndarray, *, neighbours: 
     support = masses > 0
     points, masses = np.asarray(points)[support, :2], masses[support]
     k = min(neighbours, len(points) - 1)
+    if k < 2:
+        raise ValueError(f"the effective area needs at least 3 points with mass, got {len(points)}")
     distance, index = cKDTree(points).query(points, k=k + 1)
     density = masses[index[:, 1:-1]].sum(axis=1) / (
         np.pi * np.maximum(distance[:, -1], np.finfo(float).tiny) ** 2
@@ -162,7 +160,7 @@ def abstract_scatter(
     *,
     fraction: float | None = None,
     config: SamplerConfig | None = None,
-    seed: SeedLike = None,
+    seed: SeedLike = 0,
     callback: Callable[[SamplerState], None] | None = None,
 ) -> Abstraction:
     """Blue-noise representatives of each class of a 2D scatter (Fig. 17).
@@ -184,7 +182,8 @@ def abstract_scatter(
         Or the fraction of each class's points to keep.
     config : SamplerConfig, optional
         :data:`ABSTRACTION_CONFIG` if omitted.
-    seed : None, int or numpy.random.Generator
+    seed : None, int >= 0 or numpy.random.Generator
+        0 by default, so that the same call gives the same output; None draws a fresh seed.
     callback : callable, optional
         Called with the sampler state after every iteration.
 
@@ -221,7 +220,9 @@ def abstract_scatter(
     shifted = dataclasses.replace(targets, points=targets.points - np.array([low[0], low[1], 0.0]))
     config = config or ABSTRACTION_CONFIG
     union = targets.masses.mean(axis=0)
-    scale = point_effective_area(shifted.points, union) / surface.area
+    # the area estimate needs 3 points; with fewer, eps keeps its scale on the bounding box
+    enough = np.count_nonzero(union > 0) >= 3
+    scale = point_effective_area(shifted.points, union) / surface.area if enough else 1.0
     config = config_for(surface, config)
     fitted = dataclasses.replace(config, eps=config.eps * min(scale, 1.0))
     result = sample_surface(surface, list(wanted), fitted, targets=shifted, seed=seed, callback=callback)

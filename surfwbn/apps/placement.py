@@ -26,6 +26,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .._geometry import tangent_frames
+from .._validate import random_generator
 from ..classes import class_spec
 from ..projection import build_projector, project
 from ..quadrature import quadrature_spacing
@@ -143,7 +144,7 @@ def separate_objects(
     return separate(projector, points, normals, face_index, radii, max_steps=max_steps, margin=margin)
 
 
-def random_tangent_frames(normals: np.ndarray, seed: SeedLike = None) -> tuple[np.ndarray, np.ndarray]:
+def random_tangent_frames(normals: np.ndarray, seed: SeedLike = 0) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal tangent frames about unit normals, each turned by a random angle.
 
     The objects' orientations: the fixed frame of :func:`surfwbn._geometry.tangent_frames`
@@ -153,7 +154,8 @@ def random_tangent_frames(normals: np.ndarray, seed: SeedLike = None) -> tuple[n
     ----------
     normals : (N, 3) float array
         Unit normals.
-    seed : None, int or numpy.random.Generator
+    seed : None, int >= 0 or numpy.random.Generator
+        0 by default, so that the same call gives the same output; None draws a fresh seed.
 
     Returns
     -------
@@ -166,7 +168,7 @@ def random_tangent_frames(normals: np.ndarray, seed: SeedLike = None) -> tuple[n
     >>> bool(abs(t @ [0, 0, 1.0]).max() < 1e-12 and np.allclose(np.cross([0, 0, 1.0], t), b))
     True
     """
-    rng = np.random.default_rng(seed)
+    rng = random_generator(seed)
     normals = np.asarray(normals, dtype=np.float64)
     start, side = tangent_frames(normals)
     angle = rng.uniform(0.0, 2 * np.pi, len(normals))[:, None]
@@ -181,7 +183,7 @@ def place_objects(
     relative_radius: float = PAPER_RELATIVE_RADIUS,
     separate: bool = True,
     config: SamplerConfig | None = None,
-    seed: SeedLike = None,
+    seed: SeedLike = 0,
     callback: Callable[[SamplerState], None] | None = None,
 ) -> Placement:
     """Place ``counts[c]`` objects of each class on a surface, each class and the union blue noise.
@@ -196,7 +198,8 @@ def place_objects(
     separate : bool
         Push apart the objects that overlap after sampling (:func:`separate_objects`).
     config : SamplerConfig, optional
-    seed : None, int or numpy.random.Generator
+    seed : None, int >= 0 or numpy.random.Generator
+        0 by default, so that the same call gives the same output; None draws a fresh seed.
         Seeds the sampler and the frames' rotations.
     callback : callable, optional
         Called with the sampler state after every iteration.
@@ -214,7 +217,7 @@ def place_objects(
     """
     if not 0 < float(relative_radius) <= 1:
         raise ValueError(f"relative radius must lie in (0, 1], got {relative_radius!r}")
-    rng = np.random.default_rng(seed)
+    rng = random_generator(seed)
     spec = class_spec(list(counts))
     result = sample_surface(surface, spec, config, seed=rng, callback=callback)
     class_radii = result.class_radii / np.sqrt(spec.n_classes)

@@ -22,27 +22,9 @@ from ..classes import class_spec
 from ..density import raster_density
 from ..sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
 from ..surface import planar_rectangle
+from .presets import MODELS
 
 __all__ = ["MODELS", "InkChannels", "Stippling", "decompose", "ink_counts", "stipple_image"]
-
-#: Colour models: the channels each one prints, with the RGB colour of their dots.
-MODELS: dict[str, tuple[tuple[str, tuple[float, float, float]], ...]] = {
-    "cmyk": (
-        ("cyan", (0.0, 1.0, 1.0)),
-        ("magenta", (1.0, 0.0, 1.0)),
-        ("yellow", (1.0, 1.0, 0.0)),
-        ("black", (0.0, 0.0, 0.0)),
-    ),
-    "rgb-cmyk-k": (
-        ("cyan", (0.0, 1.0, 1.0)),
-        ("magenta", (1.0, 0.0, 1.0)),
-        ("yellow", (1.0, 1.0, 0.0)),
-        ("red", (1.0, 0.0, 0.0)),
-        ("green", (0.0, 1.0, 0.0)),
-        ("blue", (0.0, 0.0, 1.0)),
-        ("black", (0.0, 0.0, 0.0)),
-    ),
-}
 
 
 @dataclass(frozen=True)
@@ -195,7 +177,7 @@ def stipple_image(
     model: str = "rgb-cmyk-k",
     dot_scale: float = 1.0,
     config: SamplerConfig | None = None,
-    seed: SeedLike = None,
+    seed: SeedLike = 0,
     callback: Callable[[SamplerState], None] | None = None,
 ) -> Stippling:
     """Colour stippling of an image with ``n`` dots (Fig. 16).
@@ -211,7 +193,8 @@ def stipple_image(
     dot_scale : float
         Dot radius relative to the radius that reproduces the coverage.
     config : SamplerConfig, optional
-    seed : None, int or numpy.random.Generator
+    seed : None, int >= 0 or numpy.random.Generator
+        0 by default, so that the same call gives the same output; None draws a fresh seed.
     callback : callable, optional
         Called with the sampler state after every iteration.
 

@@ -7,6 +7,7 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from .._progress import stage
 from .._validate import positive_float, positive_int
 from .worker import one_line
 
@@ -62,7 +63,7 @@ def dask_client(
     timeout = positive_float(timeout, "timeout")
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout=timeout)
+            client = stage(f"connecting to {scheduler}")(Client)(scheduler, timeout=timeout)
         except (OSError, TimeoutError):
             raise OSError(f"no Dask scheduler answered at {scheduler} within {timeout:g} s") from None
         except ValueError as error:
@@ -81,7 +82,7 @@ def dask_client(
         return
     workers = positive_int(workers if workers is not None else os.cpu_count() or 1, "workers")
     share = max(1, (os.cpu_count() or 1) // workers)
-    cluster = LocalCluster(
+    cluster = stage(f"starting a local Dask cluster of {workers} workers")(LocalCluster)(
         n_workers=workers,
         threads_per_worker=1,
         processes=True,
@@ -94,7 +95,7 @@ def dask_client(
     try:
         client = Client(cluster)
         try:
-            _warm_up(client, "the local Dask workers")
+            stage("loading surfwbn on the workers")(_warm_up)(client, "the local Dask workers")
             yield client
         finally:
             client.close()

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import importlib
 import sys
+import warnings
 
-from ._common import Parser
+from .._progress import stage_lines
+from ._common import Parser, version_text
 
 __all__ = ["main", "COMMANDS"]
 
@@ -29,6 +31,7 @@ COMMANDS: tuple[str, ...] = (
 
 def _build_parser() -> Parser:
     parser = Parser(prog="surfwbn", description="Wasserstein blue-noise sampling of surfaces.")
+    parser.add_argument("--version", action="version", version=version_text())
     commands = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name in COMMANDS:
         module = importlib.import_module(f".{name}", __name__)
@@ -37,12 +40,27 @@ def _build_parser() -> Parser:
     return parser
 
 
+def _one_line_warning(command: str):
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        text = str(message).splitlines()[0] if str(message) else category.__name__
+        print(f"surfwbn {command}: warning: {text}", file=sys.stderr)
+
+    return show
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 failure, 2 usage error)."""
     parser = _build_parser()
     args = parser.parse_args(argv)
     try:
-        return args._run(args)
+        # the library's stage records as lines on stderr, unless --quiet
+        with (
+            warnings.catch_warnings(),
+            stage_lines(f"surfwbn {args.command}", enabled=not getattr(args, "quiet", False)),
+        ):
+            # a warning is one line on stderr, never a source line of the library or numpy
+            warnings.showwarning = _one_line_warning(args.command)
+            return args._run(args)
     except KeyboardInterrupt:
         print("surfwbn: interrupted", file=sys.stderr)
         return 130

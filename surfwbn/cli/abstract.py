@@ -6,6 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
+from .._progress import stage
 from ._common import Progress, add_sampler_options, check_png, counts, ratio, sampler_config
 
 __all__ = ["add_parser", "run"]
@@ -13,7 +14,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     """Register ``abstract`` on the subcommand table ``commands``."""
-    from ..apps.abstract import ABSTRACTION_CONFIG
+    from ..apps.presets import ABSTRACTION_CONFIG
 
     abstract = commands.add_parser(
         "abstract",
@@ -41,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn abstract``; returns the exit status."""
     import numpy as np
 
+    from .._atomic import outputs
     from ..apps.abstract import ABSTRACTION_CONFIG, abstract_scatter, representative_counts
     from ..io import check_suffix, load_scatter_csv, save_scatter_csv
     from ..plotting import render_abstraction_png
@@ -48,24 +50,28 @@ def run(args: argparse.Namespace) -> int:
     output = check_suffix(args.output, (".csv",), "output")
     png = check_png(args.png)
     config = sampler_config(args, base=ABSTRACTION_CONFIG)
-    points, labels, names = load_scatter_csv(args.points, args.label_column, args.x_column, args.y_column)
-    fraction = args.fraction if args.fraction is not None or args.count is not None else 1 / 30
-    sizes = np.bincount(labels)
-    wanted = representative_counts(sizes, args.count, fraction, names=names)
-    start = time.perf_counter()
-    with Progress(config.iteration_cap(len(names)), quiet=args.quiet) as progress:
-        abstraction = abstract_scatter(
-            points, labels, list(wanted), config=config, seed=args.seed, callback=progress.update
+    # both outputs checked and reserved before the points are read; neither appears on a failure
+    with outputs({"output": output, "--png picture": png}):
+        points, labels, names = load_scatter_csv(args.points, args.label_column, args.x_column, args.y_column)
+        fraction = args.fraction if args.fraction is not None or args.count is not None else 1 / 30
+        sizes = np.bincount(labels)
+        wanted = representative_counts(sizes, args.count, fraction, names=names)
+        start = time.perf_counter()
+        with Progress(config.iteration_cap(len(names)), quiet=args.quiet) as progress:
+            abstraction = abstract_scatter(
+                points, labels, list(wanted), config=config, seed=args.seed, callback=progress.update
+            )
+        save_scatter_csv(
+            output,
+            abstraction.points,
+            abstraction.classes,
+            names,
+            header=(args.x_column, args.y_column, args.label_column),
         )
-    save_scatter_csv(
-        output,
-        abstraction.points,
-        abstraction.classes,
-        names,
-        header=(args.x_column, args.y_column, args.label_column),
-    )
-    if png is not None:
-        render_abstraction_png(png, points, labels, abstraction.points, abstraction.classes, names)
+        if png is not None:
+            stage("rendering")(render_abstraction_png)(
+                png, points, labels, abstraction.points, abstraction.classes, names
+            )
     if not args.quiet:
         kept = ", ".join(f"{name} {n}/{s}" for name, n, s in zip(names, wanted, sizes, strict=True))
         print(

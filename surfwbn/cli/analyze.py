@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+from .._progress import stage
+
 __all__ = ["add_parser", "run"]
 
 #: Samples farther than this (in units of d_hex) from the mesh stop the analysis.
@@ -20,11 +22,13 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     analyze = commands.add_parser(
         "analyze",
         help="spacing statistics and spectra of point sets",
-        description="Spacing statistics (delta_min, delta_avg, relative radius, Q6, capacity, coverage) "
-        "and spectra of point sets: PSA-style radial power, nu_eff and Omega on the unit square, "
-        "differential domain analysis (DDA) on a mesh. Per class and for the union.",
+        description="Spacing statistics (delta_min, delta_avg, same-sheet delta_avg, relative radius, Q6, "
+        "capacity, coverage) and spectra of point sets: PSA-style radial power, nu_eff and Omega on the "
+        "unit square, differential domain analysis (DDA) on a mesh. Per class and for the union.",
     )
-    analyze.add_argument("samples", nargs="+", type=Path, help="sample files: .npz, .ply, .xyz, .csv")
+    analyze.add_argument(
+        "samples", nargs="+", type=Path, help="sample files: .npz, .ply, .xyz, .csv, .pcd, .vtp"
+    )
     domain = analyze.add_mutually_exclusive_group()
     domain.add_argument("--mesh", type=Path, help="the mesh the samples lie on (OBJ, PLY, STL, OFF, GLB)")
     domain.add_argument("--square", action="store_true", help="the samples lie in the unit square (2D)")
@@ -38,6 +42,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     analyze.add_argument(
         "--window", type=float, default=6.0, help="DDA neighbourhood radius in units of d_hex (default 6)"
     )
+    analyze.add_argument(
+        "-q", "--quiet", action="store_true", help="no stage lines and no table (with --json or --plot)"
+    )
 
 
 def _check_output(path: Path | None, suffix: str, flag: str) -> None:
@@ -45,9 +52,6 @@ def _check_output(path: Path | None, suffix: str, flag: str) -> None:
         return
     if path.suffix.lower() != suffix:
         raise ValueError(f"{flag} path must end in {suffix}, got {path}")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise FileNotFoundError(f"{flag} folder does not exist: {folder}")
 
 
 def _surface_for(path: Path, settings: dict, args, cache: dict):
@@ -59,14 +63,14 @@ def _surface_for(path: Path, settings: dict, args, cache: dict):
     if args.mesh is not None:
         key = str(args.mesh)
         if key not in cache:
-            cache[key] = load_surface(args.mesh)
+            cache[key] = stage(f"reading {key}")(load_surface)(args.mesh)
         return key, cache[key]
     source = settings.get("source")
     if source == "unit square":
         return "unit square", unit_square()
     if isinstance(source, str) and Path(source).is_file():
         if source not in cache:
-            cache[source] = load_surface(source)
+            cache[source] = stage(f"reading {source}")(load_surface)(source)
         return source, cache[source]
     raise ValueError(f"{path}: give --mesh MESH or --square (the file does not name a surface that exists)")
 
@@ -105,19 +109,29 @@ def _cell(value) -> str:
     return "-" if value is None else f"{value:.3f}"
 
 
-# a straight sequence of option checks, each a branch of its own, before one analysis
-def run(args: argparse.Namespace) -> int:  # noqa: C901
+def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn analyze``; returns the exit status."""
+    import numpy as np
+
+    from .._atomic import outputs
+
+    _check_output(args.plot, ".png", "--plot")
+    _check_output(args.json, ".json", "--json")
+    if not np.isfinite(args.window) or args.window <= 0:
+        raise ValueError(f"--window must be a positive number, got {args.window}")
+    # both outputs checked before any reading; neither appears unless both are written
+    with outputs({"--json": args.json, "--plot picture": args.plot}):
+        return _analyze(args)
+
+
+# a straight sequence of checks, each a branch of its own, before one analysis
+def _analyze(args: argparse.Namespace) -> int:  # noqa: C901
     import numpy as np
 
     from .._atomic import atomic_write
     from ..analysis import analyze_points, hex_spacing, local_density, make_domain
     from ..projection import project
 
-    _check_output(args.plot, ".png", "--plot")
-    _check_output(args.json, ".json", "--json")
-    if not np.isfinite(args.window) or args.window <= 0:
-        raise ValueError(f"--window must be a positive number, got {args.window}")
     loaded = [(path, *_load(path)) for path in args.samples]
     cache: dict = {}
     results = []
@@ -144,7 +158,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901
         sets = []
         for name, subset in _sets(points, classes):
             density = local_density(subset) if args.adaptive and not square else None
-            sets.append(analyze_points(subset, domain, name=name, density=density, window=args.window))
+            analyze = stage(f"analysis of {path} ({name})")(analyze_points)
+            sets.append(analyze(subset, domain, name=name, density=density, window=args.window))
         results.append((path, source, sets))
 
     header = [
@@ -153,6 +168,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901
         "n",
         "δ_min",
         "δ_avg",
+        "δ_sheet",
         "Q6",
         "cap cv",
         "cover",
@@ -172,7 +188,14 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901
                     str(result.n),
                     *(
                         _cell(s.get(key))
-                        for key in ("delta_min", "delta_avg", "q6", "capacity_cv", "coverage_radius")
+                        for key in (
+                            "delta_min",
+                            "delta_avg",
+                            "same_sheet_delta_avg",
+                            "q6",
+                            "capacity_cv",
+                            "coverage_radius",
+                        )
                     ),
                     *(_cell(s.get(key)) for key in ("nu_eff", "omega", "dda_low_frequency_power")),
                     f"{s['dda_peak_power']:.2f}@{s['dda_peak_frequency']:.2f}"
@@ -181,7 +204,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901
                 ]
             )
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
-    for row in [header, *rows]:
+    for row in [header, *rows] if not args.quiet else []:
         print("  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)).rstrip())
 
     if args.json is not None:

@@ -9,7 +9,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from ._common import add_sampler_options, sampler_config
+from ._common import add_count_option, add_metric_option, add_sampler_options, sampler_config
 
 __all__ = ["add_parser", "run"]
 
@@ -29,7 +29,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "OUT_DIR/manifest.jsonl; a rerun skips the meshes already done.",
     )
     batch.add_argument("pattern", help="glob pattern of mesh files, quoted: 'meshes/**/*.obj'")
-    batch.add_argument("-n", "--count", type=int, required=True, metavar="N", help="samples per mesh")
+    add_count_option(batch, "samples per mesh, or per class: 2000,2000")
     batch.add_argument(
         "-o", "--output", type=Path, required=True, metavar="OUT_DIR", help="output folder, created if needed"
     )
@@ -51,6 +51,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="seconds to wait for the scheduler and a worker (default 10)",
     )
     add_sampler_options(batch, base=BATCH_CONFIG)
+    add_metric_option(batch)
     batch.add_argument(
         "--retry-failed", action="store_true", help="sample again the meshes that failed before"
     )
@@ -83,7 +84,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901
 
     start = time.perf_counter()
     settings = BatchSettings(
-        n=args.count,
+        n=args.count[0] if len(args.count) == 1 else tuple(args.count),
         format=args.format,
         normalize=args.normalize,
         seed=args.seed,

@@ -1,4 +1,4 @@
-"""``surfwbn place MESH --classes 200,1000,1000 -o OUT.npz``: objects of several sizes (Figs. 1, 15)."""
+"""``surfwbn place MESH -n 200,1000,1000 -o OUT.npz``: objects of several sizes (Figs. 1, 15)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,15 @@ import argparse
 import time
 from pathlib import Path
 
-from ._common import Progress, add_sampler_options, check_png, counts, sampler_config
+from .._progress import stage
+from ._common import (
+    Progress,
+    add_count_option,
+    add_sampler_options,
+    add_view_option,
+    check_png,
+    sampler_config,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -21,7 +29,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "radius per object, and optionally the instanced objects as one mesh.",
     )
     place.add_argument("mesh", type=Path, help="mesh file (OBJ, PLY, STL, OFF, GLB)")
-    place.add_argument("--classes", type=counts, required=True, help="objects per class, e.g. 200,1000,1000")
+    add_count_option(place, "objects per class, e.g. 200,1000,1000 (--classes: its older name)", "--classes")
     place.add_argument("-o", "--output", type=Path, required=True, help=".npz file of the placement")
     place.add_argument(
         "--instances", help="one mesh per class, comma-separated (their +z is up); needs --out-scene"
@@ -36,6 +44,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="object radius over the class radius (default 0.5, the paper's no-overlap bound)",
     )
     place.add_argument("--png", type=Path, help="also write a PNG picture of the placement")
+    add_view_option(place)
     add_sampler_options(place)
 
 
@@ -43,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn place``; returns the exit status."""
     import numpy as np
 
+    from .._atomic import outputs
     from ..apps.placement import instance_geometry, place_objects
     from ..io import check_suffix, load_surface, save_arrays, save_mesh
 
@@ -57,64 +67,71 @@ def run(args: argparse.Namespace) -> int:
     )
     if not 0 < args.relative_radius <= 1:
         raise ValueError(f"--relative-radius must lie in (0, 1], got {args.relative_radius}")
-    instances = []
-    if args.instances is not None:
-        paths = [Path(part.strip()) for part in args.instances.split(",")]
-        if len(paths) != len(args.classes):
-            raise ValueError(f"--instances names {len(paths)} meshes for {len(args.classes)} classes")
-        for path in paths:
-            mesh = load_surface(path)
-            instances.append((mesh.vertices, mesh.faces))
-    config = sampler_config(args)
-    surface = load_surface(args.mesh)
-    start = time.perf_counter()
-    with Progress(config.iteration_cap(len(args.classes)), quiet=args.quiet) as progress:
-        placement = place_objects(
-            surface,
-            args.classes,
-            relative_radius=args.relative_radius,
-            config=config,
-            seed=args.seed,
-            callback=progress.update,
+    # every output checked and reserved before any mesh is read; none appears on a failure
+    with outputs({"output": output, "--out-scene mesh": scene, "--png picture": png}):
+        instances = []
+        if args.instances is not None:
+            paths = [Path(part.strip()) for part in args.instances.split(",")]
+            if len(paths) != len(args.count):
+                raise ValueError(f"--instances names {len(paths)} meshes for {len(args.count)} classes")
+            for path in paths:
+                mesh = load_surface(path)
+                instances.append((mesh.vertices, mesh.faces))
+        config = sampler_config(args)
+        with stage(f"reading {args.mesh}"):
+            surface = load_surface(args.mesh)
+        start = time.perf_counter()
+        with Progress(config.iteration_cap(len(args.count)), quiet=args.quiet) as progress:
+            placement = place_objects(
+                surface,
+                args.count,
+                relative_radius=args.relative_radius,
+                config=config,
+                seed=args.seed,
+                callback=progress.update,
+            )
+        settings = dict(
+            placement.result.settings(),
+            source=str(Path(args.mesh).resolve()),
+            relative_radius=placement.relative_radius,
+            placement_class_radii=placement.class_radii.tolist(),
         )
-    settings = dict(
-        placement.result.settings(),
-        source=str(args.mesh),
-        relative_radius=placement.relative_radius,
-        placement_class_radii=placement.class_radii.tolist(),
-    )
-    arrays = dict(
-        classes=placement.classes,
-        points=placement.points,
-        normals=placement.normals,
-        tangents=placement.tangents,
-        bitangents=placement.bitangents,
-        class_radius=placement.class_radii[placement.classes],
-        radius=placement.radii,
-        face_index=placement.face_index,
-    )
-    if scene is not None:
-        vertices, faces, owner = instance_geometry(placement, instances)
-        palette = _palette(len(args.classes))
-        colours = np.vstack([np.full((len(surface.vertices), 3), 0.8), palette[placement.classes[owner]]])
-        save_mesh(
-            scene,
-            np.vstack([surface.vertices, vertices]),
-            np.vstack([surface.faces, faces + len(surface.vertices)]),
-            colours,
-        )
-    save_arrays(output, arrays, settings)
-    if png is not None:
-        from ..plotting import render_samples_png
-
-        render_samples_png(
-            png,
-            placement.points,
-            placement.normals,
+        arrays = dict(
             classes=placement.classes,
-            radii=placement.radii,
-            title=f"{args.mesh.name}: {'/'.join(map(str, args.classes))} objects",
+            points=placement.points,
+            normals=placement.normals,
+            tangents=placement.tangents,
+            bitangents=placement.bitangents,
+            class_radius=placement.class_radii[placement.classes],
+            radius=placement.radii,
+            face_index=placement.face_index,
         )
+        if scene is not None:
+            vertices, faces, owner = instance_geometry(placement, instances)
+            palette = _palette(len(args.count))
+            colours = np.vstack([np.full((len(surface.vertices), 3), 0.8), palette[placement.classes[owner]]])
+            save_mesh(
+                scene,
+                np.vstack([surface.vertices, vertices]),
+                np.vstack([surface.faces, faces + len(surface.vertices)]),
+                colours,
+            )
+        save_arrays(output, arrays, settings)
+        if png is not None:
+            from ..plotting import render_samples_png
+
+            stage("rendering")(render_samples_png)(
+                png,
+                placement.points,
+                placement.normals,
+                classes=placement.classes,
+                radii=placement.radii,
+                title=f"{args.mesh.name}: {'/'.join(map(str, args.count))} objects",
+                vertices=surface.vertices,
+                faces=surface.faces,
+                view=args.view,
+                noun="objects",
+            )
     if not args.quiet:
         separation = placement.separation
         print(
@@ -129,8 +146,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _palette(k: int):
-    import matplotlib
     import numpy as np
 
-    colours = matplotlib.colormaps["tab10"].colors
-    return np.array([colours[c % len(colours)] for c in range(k)])
+    from ..convert import class_colours
+
+    return class_colours(np.arange(k)) / 255.0

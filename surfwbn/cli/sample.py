@@ -7,7 +7,17 @@ import sys
 import time
 from pathlib import Path
 
-from ._common import Progress, add_sampler_options, counts, floats, ratio
+from .._progress import stage
+from ._common import (
+    Progress,
+    add_count_option,
+    add_metric_option,
+    add_sampler_options,
+    add_view_option,
+    floats,
+    note_compile,
+    ratio,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -43,7 +53,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     """Register ``sample`` on the subcommand table ``commands``."""
     from fractions import Fraction
 
-    from ..sampler import SamplerConfig
+    from ..sampler import QUALITIES, SamplerConfig
 
     defaults = SamplerConfig()
     sample = commands.add_parser(
@@ -68,9 +78,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         choices=("closest", "mls"),
         help="back onto the surface by closest point (meshes, the default) or MLS (point clouds, always)",
     )
-    sample.add_argument(
-        "-n", "--count", type=counts, required=True, help="number of samples, or per class: 1000,1000"
-    )
+    add_count_option(sample, "number of samples, or per class: 1000,1000")
     sample.add_argument(
         "--combos",
         default="union",
@@ -91,9 +99,18 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "--density-image", type=Path, help="with --square: a grayscale image, dark = dense (stippling)"
     )
     sample.add_argument(
-        "-o", "--output", type=Path, required=True, help="output file: .npz, .ply, .xyz or .csv"
+        "-o", "--output", type=Path, required=True, help="output file: .npz, .ply, .xyz, .csv, .pcd or .vtp"
     )
     add_sampler_options(sample)
+    fast = QUALITIES["fast"]
+    sample.add_argument(
+        "--quality",
+        choices=tuple(QUALITIES),
+        default="default",
+        help="settings the other options start from: default, or fast (n/m "
+        f"{Fraction(fast.quad_ratio).limit_denominator()}, {fast.max_iter} iterations; about half the "
+        "time, slightly less regular)",
+    )
     quad_ratio = Fraction(defaults.quad_ratio).limit_denominator()
     sample.add_argument(
         "--quad-ratio", type=ratio, help=f"sampling ratio n/m, e.g. {quad_ratio} (the default)"
@@ -103,11 +120,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         type=float,
         help=f"barycentric step in (0, 2); above 1 over-relaxes (default {defaults.theta:g})",
     )
-    sample.add_argument(
-        "--metric",
-        choices=("euclidean", "geodesic"),
-        help="distance of the cost: straight line (default, with the crease correction) or along the mesh",
-    )
+    add_metric_option(sample)
     sample.add_argument(
         "--feature-angle",
         type=float,
@@ -121,11 +134,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         f"(default {defaults.min_distance:g}; 0: none)",
     )
     sample.add_argument("--png", type=Path, help="also write a PNG picture of the samples")
+    add_view_option(sample)
 
 
 def _config_from(args: argparse.Namespace):
-    """The sampler settings the options ask for (defaults where an option is not given)."""
-    from ..sampler import SamplerConfig
+    """The sampler settings the options ask for (those of ``--quality`` where an option is not given)."""
+    import dataclasses
+
+    from ..sampler import QUALITIES
 
     overrides = {
         name: value
@@ -151,7 +167,7 @@ def _config_from(args: argparse.Namespace):
                 f"--min-distance must lie in [0, 1) spacings (0: none), got {args.min_distance:g}"
             )
         overrides["min_distance"] = None if args.min_distance == 0 else args.min_distance
-    return SamplerConfig(**overrides)
+    return dataclasses.replace(QUALITIES[args.quality], **overrides)
 
 
 def _density_from(args: argparse.Namespace, n_classes: int):
@@ -178,7 +194,8 @@ def _surface_from(args: argparse.Namespace):
     if args.square:
         return unit_square(), "unit square"
     mesh = args.mesh if args.mesh is not None else bundled_mesh_path()
-    surface = load_surface(mesh, points=args.points)
+    with stage(f"reading {mesh}"):
+        surface = load_surface(mesh, points=args.points)
     if isinstance(surface, PointSurface) and not args.quiet:
         notes = [f"point cloud of {surface.size} points"]
         if surface.duplicates_removed:
@@ -192,6 +209,7 @@ def _surface_from(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn sample``; returns the exit status."""
+    from .._atomic import outputs
     from ..api import sample
     from ..classes import class_spec
     from ..io import check_output_path, save_samples
@@ -203,44 +221,53 @@ def run(args: argparse.Namespace) -> int:
     output = check_output_path(args.output)
     if args.png is not None and args.png.suffix.lower() != ".png":
         raise ValueError(f"--png path must end in .png, got {args.png}")
-    if args.png is not None and not (args.png.parent.is_dir() or not str(args.png.parent)):
-        raise FileNotFoundError(f"picture folder does not exist: {args.png.parent}")
     config = _config_from(args)
     spec = class_spec(
         args.count, combos=args.combos, weights=args.weights, random_weights=args.random_weights
     )
-    density = _density_from(args, spec.n_classes)
-    surface, source = _surface_from(args)
+    # every output checked and reserved before any reading or sampling; none appears on a failure
+    with outputs({"output": output, "--png picture": args.png}):
+        density = _density_from(args, spec.n_classes)
+        surface, source = _surface_from(args)
 
-    start = time.perf_counter()
-    with Progress(config.iteration_cap(spec.n_classes), quiet=args.quiet) as progress:
-        result = sample(
-            surface,
-            spec,
-            density=density,
-            config=config,
-            seed=args.seed,
-            callback=progress.update,
+        note_compile(quiet=args.quiet)
+        start = time.perf_counter()
+        with Progress(config.iteration_cap(spec.n_classes), quiet=args.quiet) as progress:
+            result = sample(
+                surface,
+                spec,
+                density=density,
+                config=config,
+                seed=args.seed,
+                callback=progress.update,
+            )
+        # the file sampled as an absolute path, so that `surfwbn analyze` finds it from anywhere
+        settings = dict(result.settings(), source=source if args.square else str(Path(source).resolve()))
+        classes = result.classes if spec.n_classes > 1 else None
+        save_samples(
+            output, result.points, result.normals, result.face_index, classes=classes, settings=settings
         )
-    settings = dict(result.settings(), source=source)
-    classes = result.classes if spec.n_classes > 1 else None
-    save_samples(output, result.points, result.normals, result.face_index, classes=classes, settings=settings)
-    if args.png is not None:
-        from ..plotting import render_samples_png
+        if args.png is not None:
+            from ..plotting import render_samples_png, surface_geometry
 
-        render_samples_png(
-            args.png,
-            result.points,
-            result.normals,
-            classes=classes,
-            planar=args.square,
-            title=f"{Path(source).name}: {result.n} samples",
-        )
+            stage("rendering")(render_samples_png)(
+                args.png,
+                result.points,
+                result.normals,
+                classes=classes,
+                planar=args.square,
+                title=f"{Path(source).name}: {result.n} samples",
+                view=args.view,
+                **surface_geometry(surface),
+            )
     if not args.quiet:
         status = "converged" if result.converged else "iteration cap"
         extras = [f"{int(result.on_features.sum())} on feature lines"] if result.on_features.any() else []
         if result.separated:
             extras.append(f"{result.separated} pushed apart")
+        if result.dropped_faces:
+            share = result.dropped_area / (result.area + result.dropped_area)
+            extras.append(f"{result.dropped_faces} degenerate faces dropped ({share:.2g} of the area)")
         print(
             f"{result.n} samples on {source} in {time.perf_counter() - start:.2f} s, "
             f"{result.iterations} iterations ({status}), energy {result.energy_history[-1]:.5f}"

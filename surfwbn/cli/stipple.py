@@ -6,6 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
+from .._progress import stage
 from ._common import Progress, add_sampler_options, check_png, sampler_config
 
 __all__ = ["add_parser", "run"]
@@ -13,7 +14,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     """Register ``stipple`` on the subcommand table ``commands``."""
-    from ..apps.stipple import MODELS
+    from ..apps.presets import MODELS
 
     stipple = commands.add_parser(
         "stipple",
@@ -45,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn stipple``; returns the exit status."""
     import numpy as np
 
+    from .._atomic import outputs
     from ..apps.stipple import stipple_image
     from ..io import check_suffix, read_image, save_arrays
     from ..plotting import render_stippling_png, write_stippling_svg
@@ -55,42 +57,46 @@ def run(args: argparse.Namespace) -> int:
     if not args.dot_scale > 0:
         raise ValueError(f"--dot-scale must be positive, got {args.dot_scale}")
     config = sampler_config(args)
-    rgb = read_image(args.image)
-    start = time.perf_counter()
-    with Progress(config.iteration_cap(7), quiet=args.quiet) as progress:
-        dots = stipple_image(
-            rgb,
-            args.count,
+    # every output checked and reserved before the image is read; none appears on a failure
+    with outputs({"output": output, "--points file": points_path, "--png picture": png}):
+        rgb = read_image(args.image)
+        start = time.perf_counter()
+        with Progress(config.iteration_cap(7), quiet=args.quiet) as progress:
+            dots = stipple_image(
+                rgb,
+                args.count,
+                model=args.model,
+                dot_scale=args.dot_scale,
+                config=config,
+                seed=args.seed,
+                callback=progress.update,
+            )
+        colours = dots.colours[dots.classes]
+        scale = float(max(rgb.shape[:2]))
+        settings = dict(
+            dots.result.settings(),
+            source=str(Path(args.image).resolve()),
             model=args.model,
-            dot_scale=args.dot_scale,
-            config=config,
-            seed=args.seed,
-            callback=progress.update,
+            channels=list(dots.names),
+            dot_radius=dots.dot_radius,
         )
-    colours = dots.colours[dots.classes]
-    scale = float(max(rgb.shape[:2]))
-    settings = dict(
-        dots.result.settings(),
-        source=str(args.image),
-        model=args.model,
-        channels=list(dots.names),
-        dot_radius=dots.dot_radius,
-    )
-    arrays = dict(
-        points=dots.points,
-        classes=dots.classes,
-        channels=np.array(dots.names),
-        colours=dots.colours,
-        ink_share=dots.ink_share,
-        dot_radius=np.array(dots.dot_radius),
-        extent=np.array([dots.width, dots.height]),
-    )
-    write_stippling_svg(
-        output, dots.points, colours, dots.dot_radius, dots.width, dots.height, pixels_per_unit=scale
-    )
-    save_arrays(points_path, arrays, settings)
-    if png is not None:
-        render_stippling_png(png, dots.points, colours, dots.dot_radius, dots.width, dots.height)
+        arrays = dict(
+            points=dots.points,
+            classes=dots.classes,
+            channels=np.array(dots.names),
+            colours=dots.colours,
+            ink_share=dots.ink_share,
+            dot_radius=np.array(dots.dot_radius),
+            extent=np.array([dots.width, dots.height]),
+        )
+        write_stippling_svg(
+            output, dots.points, colours, dots.dot_radius, dots.width, dots.height, pixels_per_unit=scale
+        )
+        save_arrays(points_path, arrays, settings)
+        if png is not None:
+            stage("rendering")(render_stippling_png)(
+                png, dots.points, colours, dots.dot_radius, dots.width, dots.height
+            )
     if not args.quiet:
         shares = ", ".join(f"{name} {count}" for name, count in zip(dots.names, dots.counts, strict=True))
         print(

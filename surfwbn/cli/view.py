@@ -6,7 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ._common import add_sampler_options, counts
+from .._progress import stage
+from ._common import Progress, add_sampler_options, add_view_option, counts
 
 __all__ = ["add_parser", "run"]
 
@@ -43,10 +44,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     view.add_argument(
         "-n", "--count", type=counts, default=[2000], help="samples, or per class: 2000,2000 (default 2000)"
     )
-    add_sampler_options(view, quiet_help="no summary line with --screenshot")
+    add_sampler_options(view)
     view.add_argument(
         "--screenshot", type=Path, help="sample to the end, write this .png off screen and exit (no window)"
     )
+    add_view_option(view)
     view.add_argument("--quadrature", action="store_true", help="show the quadrature points")
     view.add_argument("--wireframe", action="store_true", help="show the mesh edges")
     view.add_argument("--capacity", action="store_true", help="colour samples by captured area")
@@ -64,7 +66,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "--output",
         type=Path,
         default=Path("surfwbn_samples.ply"),
-        help="where the x key saves samples: .npz, .ply, .xyz or .csv (default surfwbn_samples.ply)",
+        help="where the x key saves samples: .npz, .ply, .xyz, .csv, .pcd or .vtp "
+        "(default surfwbn_samples.ply)",
     )
     view.add_argument(
         "--picture",
@@ -76,6 +79,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn view``; returns the exit status."""
+    from .._atomic import outputs
     from ..io import bundled_mesh_path, check_output_path, load_surface
     from ..surface import unit_square
 
@@ -84,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     # the viewer is a package of its own (installed as surfwbn_viewer, with pyvista from the
     # viewer extra): imported here, so that the other commands never need it
     try:
-        from surfwbn_viewer import Display, new_state, run_to_end
+        from surfwbn_viewer import Display, iteration_cap, new_state, run_to_end
         from surfwbn_viewer.window import ViewerWindow, display_available, render_picture
     except ImportError as error:
         print(
@@ -95,9 +99,6 @@ def run(args: argparse.Namespace) -> int:
     if args.screenshot is not None:
         if args.screenshot.suffix.lower() != ".png":
             raise ValueError(f"--screenshot path must end in .png, got {args.screenshot}")
-        folder = args.screenshot.parent
-        if str(folder) and not folder.is_dir():
-            raise FileNotFoundError(f"picture folder does not exist: {folder}")
     else:
         if not display_available():
             raise ValueError(NO_DISPLAY)
@@ -105,38 +106,43 @@ def run(args: argparse.Namespace) -> int:
         if args.picture.suffix.lower() != ".png":
             raise ValueError(f"--picture path must end in .png, got {args.picture}")
     try:
-        import pyvista  # noqa: F401
+        with stage("loading pyvista"):
+            import pyvista  # noqa: F401
     except ImportError:
         print("surfwbn view: error: the viewer needs pyvista: pip install 'surfwbn[viewer]'", file=sys.stderr)
         return 1
 
-    if args.square:
-        surface, source = unit_square(), "unit square"
-    else:
-        mesh = args.mesh if args.mesh is not None else bundled_mesh_path()
-        surface, source = load_surface(mesh), str(mesh)
-    display = Display(
-        quadrature=args.quadrature,
-        wireframe=args.wireframe,
-        capacity=args.capacity,
-        side_by_side=args.side_by_side,
-    )
-    state = new_state(
-        surface,
-        args.count,
-        eps=args.eps,
-        max_iter=args.max_iter,
-        seed=args.seed,
-        display=display,
-        source=source,
-    )
-    if args.screenshot is None:
-        ViewerWindow(
-            state, save_path=args.output, picture_path=args.picture, window_size=args.window_size
-        ).show()
-        return 0
-    state = run_to_end(state)
-    render_picture(state, args.screenshot, window_size=args.window_size)
+    # the picture checked and reserved before the mesh is read; it appears only complete
+    with outputs({"picture": args.screenshot}):
+        if args.square:
+            surface, source = unit_square(), "unit square"
+        else:
+            mesh = args.mesh if args.mesh is not None else bundled_mesh_path()
+            surface, source = stage(f"reading {mesh}")(load_surface)(mesh), str(mesh)
+        display = Display(
+            quadrature=args.quadrature,
+            wireframe=args.wireframe,
+            capacity=args.capacity,
+            side_by_side=args.side_by_side,
+            view=args.view,
+        )
+        state = new_state(
+            surface,
+            args.count,
+            eps=args.eps,
+            max_iter=args.max_iter,
+            seed=args.seed,
+            display=display,
+            source=source,
+        )
+        if args.screenshot is None:
+            ViewerWindow(
+                state, save_path=args.output, picture_path=args.picture, window_size=args.window_size
+            ).show()
+            return 0
+        with Progress(iteration_cap(state), quiet=args.quiet) as progress:
+            state = run_to_end(state, progress.update)
+        stage("rendering")(render_picture)(state, args.screenshot, window_size=args.window_size)
     if not args.quiet:
         print(
             f"{state.n} samples on {source}, {state.iteration} iterations in {state.seconds:.2f} s "

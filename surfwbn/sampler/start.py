@@ -13,6 +13,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .._geometry import hex_spacing
+from .._validate import random_generator
 from ..features import project_onto_lines
 from ..quadrature import lloyd_steps, voronoi_centroids
 from ..surface import principal_frame
@@ -91,7 +92,7 @@ def _layered_start(
     return np.vstack([layers[c] for c in range(len(counts))])[:, :3]
 
 
-def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerState:
+def initial_state(problem: SamplingProblem, seed: SeedLike = 0) -> SamplerState:
     """A seeded, stratified start: one quadrature point per 1/N of mass along a Morton
     curve, then a few Lloyd steps; several classes laid in layers.
 
@@ -110,13 +111,14 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = None) -> SamplerSta
     Parameters
     ----------
     problem : SamplingProblem
-    seed : None, int or numpy.random.Generator
+    seed : None, int >= 0 or numpy.random.Generator
+        0 by default, so that the same call gives the same output; None draws a fresh seed.
 
     Returns
     -------
     SamplerState
     """
-    rng = np.random.default_rng(seed)
+    rng = random_generator(seed)
     quadrature = problem.quadrature
     class_masses = [quadrature_masses_of(problem, c) for c in range(problem.spec.n_classes)]
     geodesic = problem.geodesic
