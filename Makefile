@@ -1,6 +1,7 @@
 # Set-up and everyday targets. `make demo` and `make test` work on a fresh Debian machine as
 # root: they install the system libraries open3d and off-screen VTK need, make a virtual
-# environment in .venv and install the package with all extras into it.
+# environment in .venv, install the package with all extras into it and compile its kernels
+# (numba caches them on disk, so the first sampling run starts at once).
 
 PYTHON ?= python3
 VENV := .venv
@@ -18,6 +19,8 @@ $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[all,test]'
+	@echo "compiling surfwbn's kernels once (cached on disk), about 10 s"
+	$(BIN)/python -c "import surfwbn._kernels as k; k.warm_up()"
 	touch $@
 
 setup: $(VENV)/.installed
@@ -32,12 +35,27 @@ test: setup
 test-slow: setup
 	$(BIN)/python -m pytest -m slow
 
-bench: setup
+# the peers of the benchmarks (point-cloud-utils, MeshLab) come with the `bench` extra
+$(VENV)/.bench-installed: $(VENV)/.installed
+	$(BIN)/python -m pip install -q -e '.[bench]'
+	touch $@
+
+bench: $(VENV)/.bench-installed
 	$(BIN)/python benchmarks/run_all.py
+
+# The API reference and guides (mkdocs.yml, docs/) as a static site in site/; --strict fails
+# on a broken link or a docstring the reference cannot read.
+.PHONY: docs
+$(VENV)/.docs-installed: $(VENV)/.installed
+	$(BIN)/python -m pip install -q -e '.[docs]'
+	touch $@
+
+docs: $(VENV)/.docs-installed
+	$(BIN)/mkdocs build --strict --site-dir site
 
 lint: setup
 	$(BIN)/ruff check surfwbn viewers tests benchmarks data_gen
 	$(BIN)/ruff format --check surfwbn viewers tests benchmarks data_gen
 
 clean:
-	rm -rf $(VENV) out *.egg-info
+	rm -rf $(VENV) out site *.egg-info
