@@ -3,7 +3,7 @@
 :func:`as_surface` turns any accepted object into a :class:`~surfwbn.surface.Surface` (a
 triangle mesh) or a :class:`~surfwbn.pointcloud.PointSurface` (a point cloud) through the
 one validating builder of each, :func:`~surfwbn.surface.make_surface` and
-:func:`~surfwbn.pointcloud.make_point_surface`. Accepted:
+:func:`~surfwbn.pointcloud.make_point_surface`.
 
 The other way, :func:`samples_to_trimesh`, :func:`samples_to_open3d` and
 :func:`samples_to_pyvista` (``SampleResult.to_trimesh()`` and so on) hand samples to those
