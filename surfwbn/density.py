@@ -19,6 +19,9 @@ from .surface import Surface
 
 __all__ = ["DensityLike", "density_masses", "darkness_density", "raster_density"]
 
+#: Weights of R, G and B in an image's luminance: the ITU-R BT.601 luma coefficients.
+LUMA_WEIGHTS = (0.299, 0.587, 0.114)
+
 DensityLike = Callable[[np.ndarray], np.ndarray] | np.ndarray | None
 
 
@@ -170,5 +173,5 @@ def darkness_density(rgb: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
     >>> darkness_density(half)(np.array([[0.25, 0.5, 0.0], [0.75, 0.5, 0.0]])).round(12)
     array([1., 0.])
     """
-    luminance = np.asarray(rgb, dtype=np.float64) @ np.array([0.299, 0.587, 0.114])
+    luminance = np.asarray(rgb, dtype=np.float64) @ np.array(LUMA_WEIGHTS)
     return raster_density(1.0 - luminance)

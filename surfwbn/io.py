@@ -402,11 +402,6 @@ def read_image(path: str | os.PathLike, *, what: str = "image") -> np.ndarray:
     return np.clip(pixels[..., :3], 0.0, 1.0)
 
 
-def _check_writable(path: Path, what: str = "output") -> Path:
-    # the folder exists and takes a new file, the name fits, and the path is not a folder
-    return check_destination(path, what)
-
-
 def check_output_path(path: str | os.PathLike) -> Path:
     """Check that samples can be written to ``path``, before any work is done.
 
@@ -424,7 +419,7 @@ def check_output_path(path: str | os.PathLike) -> Path:
             f"unknown output extension {suffix or '(none)'!r} for {path} "
             f"(expected one of {', '.join(SAMPLE_SUFFIXES)})"
         )
-    return _check_writable(path)
+    return check_destination(path)
 
 
 def check_mesh_output_path(path: str | os.PathLike) -> Path:
@@ -442,7 +437,7 @@ def check_mesh_output_path(path: str | os.PathLike) -> Path:
             f"unknown mesh extension {suffix or '(none)'!r} for {path}"
             " (expected .ply, .obj, .off, .stl, .glb)"
         )
-    return _check_writable(path)
+    return check_destination(path)
 
 
 def _write_ply(handle, columns: Mapping[str, np.ndarray], comment: str) -> None:
@@ -819,7 +814,7 @@ def check_suffix(path: str | os.PathLike, suffixes: tuple[str, ...], what: str) 
         raise ValueError(
             f"{what} {path} must end in {' or '.join(suffixes)}, not {path.suffix.lower() or '(none)'!r}"
         )
-    return _check_writable(path, what)
+    return check_destination(path, what)
 
 
 def save_arrays(

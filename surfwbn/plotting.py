@@ -10,7 +10,7 @@ matplotlib draws the same picture otherwise. Sits on top of the library: nothing
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -157,7 +157,7 @@ def sample_radius(points: np.ndarray) -> float:
 
     points = np.asarray(points, dtype=np.float64)
     if len(points) < 2:
-        return 0.01 * (float(np.ptp(points, axis=0).max()) if len(points) else 1.0) or 0.01
+        return _fallback_radius(points)
     distance, _ = cKDTree(points).query(points, k=2)
     spacing = float(np.median(distance[:, 1]))
     return SPHERE_SCALE * (spacing or 1e-3 * float(np.ptp(points, axis=0).max()))
@@ -196,9 +196,19 @@ def _splat_radius(cloud: np.ndarray) -> float:
 
     cloud = np.asarray(cloud, dtype=np.float64)
     if len(cloud) < 5:
-        return 0.01 * (float(np.ptp(cloud, axis=0).max()) if len(cloud) else 1.0) or 0.01
+        return _fallback_radius(cloud)
     distance, _ = cKDTree(cloud).query(cloud, k=5)
     return float(np.median(distance[:, 4]))
+
+
+def _fallback_radius(points: np.ndarray) -> float:
+    # too few points to have a spacing: a small share of their extent, or of a unit one
+    extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
+    return _FALLBACK_SHARE * (extent or 1.0)
+
+
+#: The radius of a mark among too few points to have a spacing, relative to their extent.
+_FALLBACK_SHARE = 0.01
 
 
 def _class_colours(classes: np.ndarray) -> np.ndarray:
@@ -373,12 +383,7 @@ def _write_figure(path, draw: Callable, entries, title: str, size, *, band: int 
                 handletextpad=0.2,
                 columnspacing=1.2,
             )
-    try:
-        with atomic_write(path) as handle:
-            figure.savefig(handle, format="png", dpi=dpi, facecolor="white")
-    finally:
-        plt.close(figure)
-    return path
+    return _save_png(figure, path, dpi=dpi, facecolor="white")
 
 
 def _image_drawing(image: np.ndarray) -> Callable:
@@ -499,26 +504,33 @@ def quiet_vtk() -> None:
     vtk.vtkLogger.SetStderrVerbosity(vtk.vtkLogger.VERBOSITY_ERROR)
 
 
-def sphere_mesh(points: np.ndarray, radii: np.ndarray, colours: np.ndarray):
-    """One pyvista mesh of a sphere per point, with RGB ``colour`` per vertex (numpy, no glyph filter).
+def sphere_mesh(
+    points: np.ndarray, radii: np.ndarray, arrays: Mapping[str, np.ndarray], *, subdivisions: int = 1
+):
+    """One pyvista mesh of a sphere per point, built with numpy (a glyph filter is much slower).
 
     Parameters
     ----------
     points : (n, 3) float array
     radii : (n,) float array
-    colours : (n, 3) uint8 array
+    arrays : mapping of str to (n, ...) arrays
+        Point data: each point's value repeated on its sphere's vertices (e.g. an RGB ``colour``).
+    subdivisions : int
+        Of the icosphere: 1 gives each sphere 42 vertices, 2 gives it 162.
     """
     import pyvista
 
-    sphere = pyvista.Icosphere(radius=1.0, nsub=2 if len(points) <= 20000 else 1)
+    sphere = pyvista.Icosphere(radius=1.0, nsub=subdivisions)
     template, faces = np.asarray(sphere.points, dtype=np.float64), sphere.regular_faces
+    points = np.asarray(points, dtype=np.float64)
     n, k = len(points), len(template)
     vertices = (points[:, None, :] + np.asarray(radii)[:, None, None] * template[None]).reshape(-1, 3)
     all_faces = (faces[None] + (k * np.arange(n))[:, None, None]).reshape(-1, 3)
     mesh = pyvista.PolyData.from_regular_faces(vertices, all_faces)
     mesh.point_data["Normals"] = np.tile(template, (n, 1))
     mesh.point_data.active_normals_name = "Normals"
-    mesh.point_data["colour"] = np.repeat(np.asarray(colours, dtype=np.uint8), k, axis=0)
+    for name, values in arrays.items():
+        mesh.point_data[name] = np.repeat(np.asarray(values), k, axis=0)
     return mesh
 
 
@@ -581,7 +593,8 @@ def _pyvista_render(pyvista, scene: _Scene, camera: Camera, size: tuple[int, int
             )
         if len(scene.points):
             rgb = np.round(scene.colours * 255).astype(np.uint8)
-            spheres = sphere_mesh(scene.points, scene.radii, rgb)
+            detail = 2 if len(scene.points) <= 20000 else 1
+            spheres = sphere_mesh(scene.points, scene.radii, {"colour": rgb}, subdivisions=detail)
             plotter.add_mesh(
                 spheres, scalars="colour", rgb=True, smooth_shading=True, specular=0.2, ambient=0.3
             )
@@ -652,17 +665,11 @@ def render_stippling_png(
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     path = _picture_path(path)
     axes = _dots_figure(np.asarray(points)[:, :2], colours, radius, width, height, size_inches)
     figure = axes.figure
-    try:
-        with atomic_write(path) as handle:
-            figure.savefig(handle, format="png", dpi=dpi, facecolor="white")
-    finally:
-        plt.close(figure)
-    return path
+    return _save_png(figure, path, dpi=dpi, facecolor="white")
 
 
 def _picture_path(path: str | os.PathLike) -> Path:
@@ -782,12 +789,7 @@ def render_abstraction_png(
         panel.set_aspect("equal")
         panel.set_xticks([])
         panel.set_yticks([])
-    try:
-        with atomic_write(path) as handle:
-            figure.savefig(handle, format="png", dpi=dpi, bbox_inches="tight")
-    finally:
-        plt.close(figure)
-    return path
+    return _save_png(figure, path, dpi=dpi, bbox_inches="tight")
 
 
 def render_analysis_png(
@@ -896,9 +898,16 @@ def render_analysis_png(
         for axis in (top, middle, bottom):
             axis.tick_params(labelsize=6)
     figure.tight_layout()
+    return _save_png(figure, path, dpi=dpi)
+
+
+def _save_png(figure, path: Path, **options) -> Path:
+    # the PNG of a matplotlib figure, written whole or not at all; the figure is closed
+    import matplotlib.pyplot as plt
+
     try:
         with atomic_write(path) as handle:
-            figure.savefig(handle, format="png", dpi=dpi)
+            figure.savefig(handle, format="png", **options)
     finally:
         plt.close(figure)
     return path

@@ -17,7 +17,7 @@ import numpy as np
 from surfwbn._atomic import atomic_write
 from surfwbn._geometry import hex_spacing
 from surfwbn.convert import CLASS_COLOURS
-from surfwbn.plotting import legend_entries, place_camera, quiet_vtk, view_camera
+from surfwbn.plotting import legend_entries, place_camera, quiet_vtk, sphere_mesh, view_camera
 
 from . import state as controls
 from .state import ViewerState
@@ -104,34 +104,6 @@ def _surface_mesh(surface, offset: np.ndarray):
     pyvista = _pyvista()
     faces = np.column_stack([np.full(len(surface.faces), 3), surface.faces]).ravel()
     return pyvista.PolyData(surface.vertices + offset, faces)
-
-
-def _unit_sphere() -> tuple[np.ndarray, np.ndarray]:
-    # an icosphere with 42 vertices and 80 faces, built once
-    if not _SPHERE:
-        pyvista = _pyvista()
-        sphere = pyvista.Icosphere(radius=1.0, nsub=1)
-        _SPHERE.extend([np.asarray(sphere.points, dtype=np.float64), sphere.regular_faces])
-    return _SPHERE[0], _SPHERE[1]
-
-
-_SPHERE: list[np.ndarray] = []
-
-
-def _spheres(points: np.ndarray, radii: np.ndarray, arrays: Mapping[str, np.ndarray]):
-    """One mesh of a sphere per point, built with numpy (a glyph filter is much slower)."""
-    pyvista = _pyvista()
-    template, faces = _unit_sphere()
-    points = np.asarray(points, dtype=np.float64)
-    n, k = len(points), len(template)
-    vertices = (points[:, None, :] + np.asarray(radii)[:, None, None] * template[None]).reshape(-1, 3)
-    all_faces = (faces[None] + (k * np.arange(n))[:, None, None]).reshape(-1, 3)
-    mesh = pyvista.PolyData.from_regular_faces(vertices, all_faces)
-    mesh.point_data["Normals"] = np.tile(template, (n, 1))
-    mesh.point_data.active_normals_name = "Normals"
-    for name, values in arrays.items():
-        mesh.point_data[name] = np.repeat(np.asarray(values), k, axis=0)
-    return mesh
 
 
 def sphere_radii(state: ViewerState) -> np.ndarray:
@@ -249,7 +221,7 @@ def draw(
     }
     capacity = controls.sample_capacity(state) if (display.capacity or display.side_by_side) else None
     if display.capacity:
-        samples = _spheres(state.sampler.points, radii, {"capacity": capacity})
+        samples = sphere_mesh(state.sampler.points, radii, {"capacity": capacity})
         plotter.add_mesh(
             samples,
             name="samples",
@@ -261,7 +233,7 @@ def draw(
         )
     else:
         colours = CLASS_COLOURS[state.problem.classes % len(CLASS_COLOURS)]
-        samples = _spheres(state.sampler.points, radii, {"colour": colours})
+        samples = sphere_mesh(state.sampler.points, radii, {"colour": colours})
         plotter.add_mesh(samples, name="samples", scalars="colour", rgb=True, reset_camera=False)
     if display.quadrature:
         plotter.add_points(
@@ -287,7 +259,7 @@ def draw(
         )
         peer_capacity = controls.peer_capacity(state)
         if display.capacity:
-            peer = _spheres(state.peer + offset, peer_radii, {"capacity": peer_capacity})
+            peer = sphere_mesh(state.peer + offset, peer_radii, {"capacity": peer_capacity})
             plotter.add_mesh(
                 peer,
                 name="peer_samples",
@@ -298,7 +270,7 @@ def draw(
                 reset_camera=False,
             )
         else:
-            peer = _spheres(state.peer + offset, peer_radii, {})
+            peer = sphere_mesh(state.peer + offset, peer_radii, {})
             plotter.add_mesh(peer, name="peer_samples", color=CLASS_COLOURS[0] / 255, reset_camera=False)
         ours = controls.pane_stats(state.sampler.points, state.surface.area, capacity)
         theirs = controls.pane_stats(state.peer, state.surface.area, peer_capacity)

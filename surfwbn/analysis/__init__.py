@@ -8,96 +8,23 @@
 - :mod:`.report`: every statistic of one point set on a prepared domain.
 """
 
-from .dda import DifferentialSpectrum, differential_spectrum
-from .plane_spectrum import (
-    Periodogram,
-    PlaneSpectrum,
-    RadialDistribution,
-    RadialPower,
-    blackman,
-    effective_nyquist,
-    oscillation,
-    periodogram,
-    plane_spectrum,
-    radial_distribution_torus,
-    radial_power,
-    ring_statistics,
-)
-from .reference import dart_throwing, hex_lattice, jittered_grid, random_on_surface, random_square
-from .report import (
-    Domain,
-    SetAnalysis,
-    analyze_points,
-    boundary_distance,
-    dda_summary,
-    local_density,
-    make_domain,
-)
-from .spacing import (
-    CapacityStats,
-    SpacingStats,
-    bond_orientational_order,
-    capacity_stats,
-    captured_areas,
-    centroid_conflicts_ratio,
-    conflicts_ratio,
-    coverage_radius,
-    hex_spacing,
-    interior_mask_square,
-    low_frequency_power,
-    orientational_order,
-    plan_conflicts_ratio,
-    relative_radius,
-    same_sheet_stats,
-    spacing_stats,
-)
+# each module lists its public names; the package re-exports them all
+# (the modules by other names: the function plane_spectrum hides its module)
+from . import dda as _dda
+from . import plane_spectrum as _plane_spectrum
+from . import reference as _reference
+from . import report as _report
+from . import spacing as _spacing
+from .dda import *  # noqa: F403
+from .plane_spectrum import *  # noqa: F403
+from .reference import *  # noqa: F403
+from .report import *  # noqa: F403
+from .spacing import *  # noqa: F403
 
 __all__ = [
-    # spacing
-    "SpacingStats",
-    "hex_spacing",
-    "spacing_stats",
-    "same_sheet_stats",
-    "capacity_stats",
-    "captured_areas",
-    "CapacityStats",
-    "bond_orientational_order",
-    "interior_mask_square",
-    "low_frequency_power",
-    "conflicts_ratio",
-    "centroid_conflicts_ratio",
-    "plan_conflicts_ratio",
-    "relative_radius",
-    "coverage_radius",
-    "orientational_order",
-    # plane_spectrum
-    "blackman",
-    "RadialDistribution",
-    "radial_distribution_torus",
-    "RadialPower",
-    "radial_power",
-    "effective_nyquist",
-    "oscillation",
-    "Periodogram",
-    "periodogram",
-    "ring_statistics",
-    "PlaneSpectrum",
-    "plane_spectrum",
-    # dda
-    "DifferentialSpectrum",
-    "differential_spectrum",
-    # reference
-    "hex_lattice",
-    "random_square",
-    "jittered_grid",
-    "dart_throwing",
-    "random_on_surface",
-    # report
-    "Domain",
-    "make_domain",
-    "SetAnalysis",
-    "analyze_points",
-    "dda_summary",
-    "local_density",
-    "boundary_distance",
+    *_spacing.__all__,
+    *_plane_spectrum.__all__,
+    *_dda.__all__,
+    *_reference.__all__,
+    *_report.__all__,
 ]

@@ -30,7 +30,15 @@ from .spacing import (
     spacing_stats,
 )
 
-__all__ = ["Domain", "make_domain", "SetAnalysis", "analyze_points", "local_density", "boundary_distance"]
+__all__ = [
+    "Domain",
+    "make_domain",
+    "SetAnalysis",
+    "analyze_points",
+    "dda_summary",
+    "local_density",
+    "boundary_distance",
+]
 
 #: Refinement pieces per sample for capacity, coverage and the distance to the surface.
 PIECES_PER_SAMPLE = 40

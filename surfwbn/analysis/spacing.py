@@ -89,18 +89,7 @@ def spacing_stats(points: np.ndarray, area: float, *, mask: np.ndarray | None = 
     points = np.asarray(points, dtype=np.float64)
     distance, _ = cKDTree(points).query(points, k=2)
     nearest = distance[:, 1]
-    if mask is not None:
-        nearest = nearest[mask]
-    d_hex = hex_spacing(area, len(points))
-    relative = nearest / d_hex
-    return SpacingStats(
-        delta_min=float(relative.min()),
-        delta_avg=float(relative.mean()),
-        p01=float(np.percentile(relative, 1)),
-        p05=float(np.percentile(relative, 5)),
-        d_hex=d_hex,
-        count=int(len(relative)),
-    )
+    return _relative_spacing(nearest, area, len(points), mask)
 
 
 def same_sheet_stats(
@@ -152,6 +141,11 @@ def same_sheet_stats(
             nearest[todo[~found]] = distance[~found, 1]
             break
         todo, k = todo[~found], min(4 * k, n)
+    return _relative_spacing(nearest, area, n, mask)
+
+
+def _relative_spacing(nearest: np.ndarray, area: float, n: int, mask: np.ndarray | None) -> SpacingStats:
+    # each point's nearest-neighbour distance, (n,), as statistics relative to d_hex
     if mask is not None:
         nearest = nearest[mask]
     d_hex = hex_spacing(area, n)

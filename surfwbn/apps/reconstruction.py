@@ -110,7 +110,7 @@ def density_threshold(density: np.ndarray, cut: float) -> float:
     Examples
     --------
     >>> density = np.array([5.0, 5.1, 5.2, 5.3, 5.4, 2.0])  # the last vertex on a skin
-    >>> round(density_threshold(density, 10), 2)  # the median 5.15 less 10 MAD of 0.15
+    >>> round(density_threshold(density, 10), 2)  # the median less ten median absolute deviations
     3.65
     >>> density < density_threshold(density, 10)
     array([False, False, False, False, False,  True])

@@ -7,6 +7,7 @@ import difflib
 import re
 import sys
 from fractions import Fraction
+from pathlib import Path
 
 from .._progress import IterationBar
 
@@ -216,7 +217,11 @@ def add_view_option(parser: argparse.ArgumentParser) -> None:
 
 
 def check_png(path):
-    """Check a ``--png`` path before any work (extension and folder)."""
-    from ..io import check_suffix
-
-    return None if path is None else check_suffix(path, (".png",), "--png picture")
+    """Check a ``--png`` path's extension before any work; its folder is checked with the
+    command's other outputs (:func:`surfwbn._atomic.outputs`)."""
+    if path is None:
+        return None
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise ValueError(f"--png picture {path} must end in .png, not {path.suffix.lower() or '(none)'!r}")
+    return path

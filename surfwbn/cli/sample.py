@@ -14,6 +14,7 @@ from ._common import (
     add_metric_option,
     add_sampler_options,
     add_view_option,
+    check_png,
     floats,
     note_compile,
     ratio,
@@ -219,14 +220,13 @@ def run(args: argparse.Namespace) -> int:
     if args.square and args.points:
         raise ValueError("--points reads a file: give a point cloud instead of --square")
     output = check_output_path(args.output)
-    if args.png is not None and args.png.suffix.lower() != ".png":
-        raise ValueError(f"--png path must end in .png, got {args.png}")
+    png = check_png(args.png)
     config = _config_from(args)
     spec = class_spec(
         args.count, combos=args.combos, weights=args.weights, random_weights=args.random_weights
     )
     # every output checked and reserved before any reading or sampling; none appears on a failure
-    with outputs({"output": output, "--png picture": args.png}):
+    with outputs({"output": output, "--png picture": png}):
         density = _density_from(args, spec.n_classes)
         surface, source = _surface_from(args)
 
