@@ -1,7 +1,8 @@
-# Set-up and everyday targets. `make demo` and `make test lint docs` (the README's two commands) work on a fresh Debian machine as
-# root: they install the system libraries open3d and off-screen VTK need, make a virtual
-# environment in .venv, install the package with all extras into it and compile its kernels
-# (numba caches them on disk, so the first sampling run starts at once).
+# Set-up and everyday targets. `make demo` and `make test lint docs` (the README's two
+# commands) work on a fresh Debian machine as root: they install the system libraries open3d
+# and off-screen VTK need, make a virtual environment in .venv, install the package with all
+# extras into it and compile its kernels (numba caches them on disk, so the first sampling
+# run starts at once).
 
 PYTHON ?= python3
 VENV := .venv
