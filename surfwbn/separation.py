@@ -98,8 +98,11 @@ def _pairs_near(points: np.ndarray, subset: np.ndarray, tree: cKDTree, reach: fl
     found = cKDTree(points[subset]).sparse_distance_matrix(tree, reach, output_type="ndarray")
     first, second = subset[found["i"]], found["j"].astype(np.int64)
     keep = first != second
-    pairs = np.sort(np.stack([first[keep], second[keep]], axis=1), axis=1)
-    return np.unique(pairs, axis=0)
+    low, high = np.minimum(first[keep], second[keep]), np.maximum(first[keep], second[keep])
+    # each pair once, in the order np.unique(pairs, axis=0) gives, by a scalar key (a
+    # row-wise unique sorts a structured view, ten times slower)
+    key = np.unique(low * len(points) + high)
+    return np.stack([key // len(points), key % len(points)], axis=1)
 
 
 def _too_close(

@@ -27,6 +27,28 @@ def test_close_pairs_and_their_deficits():
     np.testing.assert_array_equal(pairs, [[2, 3]])
 
 
+def test_pairs_near_moved_points_are_every_such_pair_once():
+    # the later steps' search: every pair within reach with a point of the subset, found
+    # around the current positions in a tree of earlier ones, each once with i < j
+    from surfwbn.separation import _pairs_near
+
+    rng = np.random.default_rng(3)
+    earlier = rng.random((400, 3))
+    points = earlier + rng.normal(0, 0.002, earlier.shape)
+    subset = np.sort(rng.choice(400, 90, replace=False))
+    reach = 0.12
+    found = _pairs_near(points, subset, cKDTree(earlier), reach)
+    moved = np.zeros(400, bool)
+    moved[subset] = True
+    gap = np.linalg.norm(points[:, None] - earlier[None], axis=2)
+    # a pair counts when the moved point's current position is within reach of the other's
+    # earlier one
+    i, j = np.nonzero((gap < reach) & moved[:, None] & ~np.eye(400, dtype=bool))
+    expected = np.unique(np.sort(np.stack([i, j], 1), axis=1), axis=0)
+    np.testing.assert_array_equal(found, expected)
+    assert (found[:, 0] < found[:, 1]).all()
+
+
 def test_fixed_points_stay_and_their_partners_move_the_whole_way(square_projector):
     points = np.array([[0.5, 0.5, 0], [0.52, 0.5, 0], [0.2, 0.2, 0], [0.2, 0.2, 0], [0.8, 0.8, 0]])
     normals = np.tile([0.0, 0.0, 1.0], (5, 1))

@@ -249,7 +249,9 @@ def step(problem: SamplingProblem, state: SamplerState) -> SamplerState:
         candidate_anchors=projection.candidate_anchors,
     )
     if _separates_after(problem, next_state.iteration):
-        next_state, separated = separate_close_pairs(problem, next_state)
+        last = next_state.iteration >= config.iteration_cap(problem.spec.n_classes)
+        steps = _FINAL_PUSH_STEPS if last else _INTERIM_PUSH_STEPS
+        next_state, separated = separate_close_pairs(problem, next_state, max_steps=steps)
         next_state = dataclasses.replace(next_state, separated=separated)
     return next_state
 
@@ -294,13 +296,24 @@ def desired_centroids(
 _GAP_COSINE = -0.9
 
 
-def separate_close_pairs(problem: SamplingProblem, state: SamplerState) -> tuple[SamplerState, int]:
+# Push steps of a separation: the last one runs until no pair is left (or the cap); those
+# before it only thin the close pairs out, since the next transport step moves the samples
+# again, and a surface whose parts overlap keeps re-forming hundreds of pairs each time
+_FINAL_PUSH_STEPS = 100
+_INTERIM_PUSH_STEPS = 20
+
+
+def separate_close_pairs(
+    problem: SamplingProblem, state: SamplerState, *, max_steps: int = _FINAL_PUSH_STEPS
+) -> tuple[SamplerState, int]:
     """Push samples closer than ``config.min_distance`` spacings apart along the surface.
 
     Parameters
     ----------
     problem : SamplingProblem
     state : SamplerState
+    max_steps : int
+        Cap on push steps (:func:`surfwbn.separation.separate`).
 
     Returns
     -------
@@ -340,6 +353,7 @@ def separate_close_pairs(problem: SamplingProblem, state: SamplerState) -> tuple
         apart=apart,
         lines=problem.lines,
         line_branch=line_branch,
+        max_steps=max_steps,
     )
     if separation.moved == 0:
         return state, 0
