@@ -51,6 +51,7 @@ __all__ = [
     "check_output_path",
     "bundled_mesh_path",
     "load_vertex_attribute",
+    "load_vertex_density",
     "read_image",
     "save_arrays",
     "load_scatter_csv",
@@ -338,6 +339,65 @@ def load_vertex_attribute(path: str | os.PathLike, name: str) -> np.ndarray:
         present = ", ".join(c for c in columns if c not in ("x", "y", "z", "points")) or "none"
         raise ValueError(f"{path}: no vertex property {name!r} (it has: {present})")
     return np.asarray(columns[name], dtype=np.float64).ravel()
+
+
+def load_vertex_density(
+    spec: str, mesh: str | os.PathLike | None, n_classes: int = 1
+) -> np.ndarray | list[np.ndarray]:
+    """A target density per mesh vertex, from a ``.npy`` file or vertex properties of a PLY mesh.
+
+    What ``surfwbn sample --density`` and each shape of ``surfwbn batch --density`` read.
+
+    Parameters
+    ----------
+    spec : str
+        A ``.npy`` file of one value per vertex, (n_v,) for every class or (k, n_v) one row
+        per class; or the name of a vertex property of ``mesh``, or names separated by
+        commas, one per class.
+    mesh : str, path-like or None
+        The mesh the density belongs to; a PLY file for property names.
+    n_classes : int
+        Number of classes k sampled.
+
+    Returns
+    -------
+    (n_v,) float array, or a list of k of them
+        For :func:`surfwbn.sample`'s ``density``; their length is checked there.
+
+    Raises
+    ------
+    FileNotFoundError
+        The ``.npy`` file does not exist.
+    ValueError
+        An unreadable or non-numeric array, one of other than 1 or 2 dimensions, a row count
+        other than k, property names with a mesh that is not a PLY, a property the mesh lacks,
+        or a name count other than 1 or k.
+    """
+    if spec.lower().endswith(".npy"):
+        path = Path(spec)
+        if not path.is_file():
+            raise FileNotFoundError(f"density file not found: {path}")
+        try:
+            values = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as error:
+            raise ValueError(f"{path}: could not read a .npy array ({error})") from None
+        if not (np.issubdtype(values.dtype, np.number) or values.dtype == bool) or values.ndim not in (1, 2):
+            raise ValueError(
+                f"{path}: a density is a numeric (n_v,) or (k, n_v) array, got {values.dtype} {values.shape}"
+            )
+        if values.ndim == 2:
+            if len(values) != n_classes:
+                raise ValueError(f"{path}: {len(values)} density rows for {n_classes} classes")
+            return list(values)
+        return values
+    if mesh is None or Path(mesh).suffix.lower() != ".ply":
+        where = f"{mesh}: " if mesh is not None else ""
+        raise ValueError(f"{where}density {spec!r}: a vertex property needs a PLY mesh (or give a .npy file)")
+    names = [name.strip() for name in spec.split(",")]
+    if len(names) not in (1, n_classes):
+        raise ValueError(f"density names {len(names)} properties for {n_classes} classes")
+    values = [load_vertex_attribute(mesh, name) for name in names]
+    return values if len(values) > 1 else values[0]
 
 
 @dataclass(frozen=True)

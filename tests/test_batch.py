@@ -680,3 +680,154 @@ def test_batch_settings_take_classes_and_record_the_iteration_cap():
         BatchSettings(n=(60, 0))
     with pytest.raises(ValueError, match=r"^n must be a positive integer or one per class, got none$"):
         BatchSettings(n=())
+
+
+# -- a target density per mesh ------------------------------------------------------------------
+
+
+def _plane_ply(path: Path, weight: bool = True, cells: int = 12) -> None:
+    """The unit square as a PLY grid; with ``weight``, a vertex property 4 on x < 0.5 and 1 beyond."""
+    import trimesh
+    from trimesh.exchange.ply import export_ply
+
+    ticks = np.linspace(0.0, 1.0, cells + 1)
+    x, y = np.meshgrid(ticks, ticks, indexing="ij")
+    vertices = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
+    corner = (np.arange(cells)[:, None] * (cells + 1) + np.arange(cells)[None, :]).ravel()
+    faces = np.vstack(
+        [
+            np.column_stack([corner, corner + cells + 1, corner + cells + 2]),
+            np.column_stack([corner, corner + cells + 2, corner + 1]),
+        ]
+    )
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    if weight:
+        mesh.vertex_attributes["weight"] = np.where(vertices[:, 0] < 0.5, 4.0, 1.0)
+    path.write_bytes(export_ply(mesh, vertex_normal=False, include_attributes=weight))
+
+
+def test_density_from_ply_properties_moves_samples_and_a_mesh_without_them_fails_alone(tmp_path):
+    (tmp_path / "in").mkdir()
+    for name in ("p", "q"):
+        _plane_ply(tmp_path / "in" / f"{name}.ply")
+    _plane_ply(tmp_path / "in" / "bare.ply", weight=False)
+    out = tmp_path / "out"
+    status, _, stderr = _run_quietly(
+        _args(tmp_path / "in" / "*.ply", out, "--workers", "1", "--density", "weight")
+    )
+    assert status == 1  # the mesh without the property failed
+    records = {r["output"]: r for r in _manifest_lines(out)}
+    bare = records["bare.npz"]
+    assert bare["status"] == "failed" and not (out / "bare.npz").exists()
+    assert re.fullmatch(r".*bare\.ply: no vertex property 'weight' \(it has: none\)", bare["error"])
+    for name in ("p", "q"):
+        assert records[f"{name}.npz"]["status"] == "done"
+        assert records[f"{name}.npz"]["settings"]["density"] == "weight"
+        samples = load_samples(out / f"{name}.npz")
+        assert samples.points.shape == (N, 3) and samples.settings["density"] == "weight"
+        # 4 against 1 on equal halves: 80 % of the mass on x < 0.5; uniform would give 50 %
+        assert np.mean(samples.points[:, 0] < 0.5) > 0.7
+    # a rerun without the density is refused: it is one of the settings
+    assert main(_args(tmp_path / "in" / "*.ply", out)) == 1
+
+
+def test_density_pattern_per_mesh_a_missing_file_and_a_changed_file(tmp_path, monkeypatch):
+    import trimesh
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "in").mkdir()
+    (tmp_path / "densities").mkdir()
+    for name in ("a", "b", "c"):
+        sphere = trimesh.creation.icosphere(subdivisions=2)
+        sphere.export(tmp_path / "in" / f"{name}.obj")
+        if name != "c":  # c has no density file
+            np.save(tmp_path / "densities" / f"{name}.npy", np.ones(len(sphere.vertices)))
+    out = tmp_path / "out"
+    argv = _args("in/*.obj", out, "--workers", "1", "--density", "densities/{stem}.npy", quiet=False)
+    status, stdout, stderr = _run_quietly(argv)
+    assert status == 1 and "3 shapes: 2 done, 0 skipped, 1 failed" in stdout
+    records = {r["output"]: r for r in _manifest_lines(out)}
+    missing = tmp_path / "densities" / "c.npy"
+    assert records["c.npz"]["status"] == "failed"
+    assert records["c.npz"]["error"] == f"density file not found: {missing}"
+    assert records["c.npz"]["density_sha256"] is None
+    for name in ("a", "b"):
+        density = tmp_path / "densities" / f"{name}.npy"
+        assert records[f"{name}.npz"]["density_file"] == str(density)
+        assert records[f"{name}.npz"]["density_sha256"] == hashlib.sha256(density.read_bytes()).hexdigest()
+        assert load_samples(out / f"{name}.npz").settings["density"] == str(density)
+    # b's density changes (denser on the upper half) and c's appears: those two are sampled again
+    vertices = trimesh.creation.icosphere(subdivisions=2).vertices
+    np.save(tmp_path / "densities" / "b.npy", np.where(vertices[:, 2] > 0, 9.0, 1.0))
+    np.save(missing, np.ones(len(vertices)))
+    before = {path.name: path.stat().st_mtime_ns for path in out.glob("*.npz")}
+    status, stdout, _ = _run_quietly(argv)
+    assert status == 0 and "3 shapes: 2 done, 1 skipped, 0 failed" in stdout
+    assert (out / "a.npz").stat().st_mtime_ns == before["a.npz"]
+    assert (out / "b.npz").stat().st_mtime_ns != before["b.npz"]
+    assert np.mean(load_samples(out / "b.npz").points[:, 2] > 0) > 0.75  # 90 % of the mass above
+    assert load_samples(out / "c.npz").points.shape == (N, 3)
+    # nothing changed: everything is skipped, no cluster started
+    status, stdout, _ = _run_quietly(argv)
+    assert status == 0 and "3 shapes: 0 done, 3 skipped, 0 failed" in stdout
+
+
+def test_a_density_file_of_the_wrong_length_fails_naming_the_file(tmp_path):
+    import trimesh
+
+    trimesh.creation.icosphere(subdivisions=1).export(tmp_path / "ball.obj")
+    np.save(tmp_path / "ball.npy", np.ones(5))
+    settings = BatchSettings(n=16, density=str(tmp_path / "{stem}.npy"))
+    assert settings.density_file(tmp_path / "ball.obj") == tmp_path / "ball.npy"
+    samples = sample_shape(tmp_path / "ball.obj", settings)
+    assert samples.points is None
+    assert re.fullmatch(r".*ball\.npy: density must have one value per vertex \(42\), got 5", samples.error)
+    np.save(tmp_path / "ball.npy", np.ones((2, 42)))
+    assert re.fullmatch(
+        r".*ball\.npy: 2 density rows for 1 classes", sample_shape(tmp_path / "ball.obj", settings).error
+    )
+    # property names with a mesh that is not a PLY
+    samples = sample_shape(tmp_path / "ball.obj", BatchSettings(n=16, density="weight"))
+    assert re.fullmatch(r".*ball\.obj: density 'weight': a vertex property needs a PLY mesh.*", samples.error)
+
+
+@pytest.mark.parametrize(
+    ("rule", "message"),
+    [
+        (
+            "densities/bunny.npy",
+            r"density 'densities/bunny\.npy': a file per mesh needs \{stem\} in its path",
+        ),
+        ("densities/{stem}.txt", r"density 'densities/\{stem\}\.txt': a path pattern must name \.npy files"),
+        ("a,,b", r"density 'a,,b': a vertex property name is empty"),
+        ("a,b,c", r"density names 3 vertex properties; give 1 or 2 \(one per class\)"),
+    ],
+)
+def test_bad_density_rule_gives_one_line_and_writes_nothing(tmp_path, capsys, rule, message):
+    (tmp_path / "m").mkdir()
+    (tmp_path / "m" / "a.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    argv = [
+        "batch",
+        str(tmp_path / "m" / "*.obj"),
+        "-n",
+        "8,8",
+        "-o",
+        str(tmp_path / "out"),
+        "--density",
+        rule,
+    ]
+    assert main(argv) == 1
+    assert re.fullmatch(rf"surfwbn batch: error: {message}.*\n", capsys.readouterr().err)
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(ValueError, match=message):
+        BatchSettings(n=(8, 8), density=rule)
+
+
+def test_batch_settings_density_is_a_string_and_joins_the_settings():
+    with pytest.raises(TypeError, match=r"^density must be a string \(vertex property names or a path"):
+        BatchSettings(n=10, density=3)
+    assert BatchSettings(n=(5, 5), density="u, v").density_names == ("u", "v")
+    assert BatchSettings(n=10, density="d/{stem}.npy").density_names is None
+    assert BatchSettings(n=10, density="w").as_dict()["density"] == "w"
+    assert "density" not in BatchSettings(n=10).as_dict()
+    assert BatchSettings(n=10, density="w").density_file("x.ply") is None

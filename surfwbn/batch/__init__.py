@@ -6,21 +6,26 @@ mesh, samples it with :func:`surfwbn.sample` and sends the samples and their spa
 statistics back; this process writes each output atomically (temporary file, then rename)
 and appends one line per shape to ``manifest.jsonl`` in the output folder:
 
-``input`` (absolute path), ``sha256`` (of the input's bytes), ``output`` (relative to the
-folder), ``status`` (``done`` or ``failed``), ``error``, ``settings``, ``seconds`` and
-``cpu_seconds`` (on the worker), ``finished`` (UTC time), ``points``, ``quality`` (δ_min,
-δ_avg, percentiles, iterations, energy), ``normalization`` (centre and scale, with
-``unit-sphere``), ``worker``, and ``output_bytes`` and ``output_sha256`` of the written output.
-A shape that fails (a bad mesh, a memory refusal, an output that cannot be written) is
-recorded ``failed`` and the batch goes on.
+``input`` (absolute path), ``sha256`` (of the input's bytes), ``density_file`` and
+``density_sha256`` (the shape's density file and the hash of its bytes, with a ``{stem}``
+density pattern), ``output`` (relative to the folder), ``status`` (``done`` or ``failed``),
+``error``, ``settings``, ``seconds`` and ``cpu_seconds`` (on the worker), ``finished`` (UTC
+time), ``points``, ``quality`` (δ_min, δ_avg, percentiles, iterations, energy),
+``normalization`` (centre and scale, with ``unit-sphere``), ``worker``, and ``output_bytes``
+and ``output_sha256`` of the written output. A shape that fails (a bad mesh, a missing
+density file or vertex property, a memory refusal, an output that cannot be written) is
+recorded ``failed`` and the batch goes on. A target density (:attr:`BatchSettings.density`)
+is one rule for every shape: vertex properties of each PLY mesh, or a ``.npy`` file per mesh
+named by a pattern with ``{stem}``.
 
 A rerun reads the manifest and skips every shape whose output has the size and SHA-256 its
-record gives (a truncated output is sampled again) and whose record has the same input hash
-(the settings must be those of the earlier run, or the run is refused); a shape that failed
-is skipped too unless ``retry_failed``. The manifest keeps one line per
-shape: it is compacted when a batch opens the folder and when it ends, and a line torn by a
-killed run is dropped. The workers read the meshes by path, so on a cluster of several
-machines the inputs must be on a filesystem they share; only this process writes.
+record gives (a truncated output is sampled again) and whose record has the same hashes of
+the input and of its density file (the settings must be those of the earlier run, or the
+run is refused); a shape that failed is skipped too unless ``retry_failed``. The manifest
+keeps one line per shape: it is compacted when a batch opens the folder and when it ends,
+and a line torn by a killed run is dropped. The workers read the meshes and density files
+by path, so on a cluster of several machines they must be on a filesystem the machines
+share; only this process writes.
 
 Modules: ``settings`` (:class:`BatchSettings`, :data:`BATCH_CONFIG`), ``manifest`` (the
 shapes, the manifest and the plan), ``worker`` (the task of one shape), ``lock`` (the output

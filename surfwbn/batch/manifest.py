@@ -51,11 +51,17 @@ class ShapeTask:
         Output path relative to the output folder, with ``/`` separators.
     sha256 : str or None
         Hex digest of the file's bytes (None when it could not be read).
+    density_file : Path or None
+        Absolute path of the shape's density file, with a ``{stem}`` density pattern.
+    density_sha256 : str or None
+        Hex digest of that file's bytes (None without one, or when it could not be read).
     """
 
     source: Path
     output: str
     sha256: str | None
+    density_file: Path | None = None
+    density_sha256: str | None = None
 
 
 @dataclass(frozen=True)
@@ -222,13 +228,15 @@ def plan_batch(
     records: Mapping[str, Mapping],
     *,
     retry_failed: bool = False,
+    settings: BatchSettings | None = None,
 ) -> BatchPlan:
     """Split the shapes into those to sample and those the manifest already holds.
 
-    A shape is skipped when its record has the input's current SHA-256 and either status
-    ``done`` with the output file of the size and SHA-256 the record gives
-    (:func:`output_matches`: a truncated or altered output is sampled again), or status
-    ``failed`` (unless ``retry_failed``).
+    A shape is skipped when its record has the input's current SHA-256, the current SHA-256
+    of its density file (``density_sha256``: both None without one, or while it is
+    missing), and either status ``done`` with the output file of the size and SHA-256 the
+    record gives (:func:`output_matches`: a truncated or altered output is sampled again),
+    or status ``failed`` (unless ``retry_failed``).
     The records' settings are assumed checked (:func:`check_settings`).
 
     Parameters
@@ -240,6 +248,9 @@ def plan_batch(
         From :func:`read_manifest`.
     retry_failed : bool
         Sample the shapes that failed before again.
+    settings : BatchSettings, optional
+        Where each shape's density file is (:meth:`BatchSettings.density_file`); none when
+        omitted.
 
     Returns
     -------
@@ -249,20 +260,32 @@ def plan_batch(
     todo: list[ShapeTask] = []
     skipped: list[dict] = []
     for source, output in shapes:
-        try:
-            digest = file_sha256(source)
-        except OSError:
-            digest = None  # the worker reports why it cannot be read
+        digest = _digest_or_none(source)
+        density_file = settings.density_file(source) if settings is not None else None
+        density_digest = _digest_or_none(density_file) if density_file is not None else None
         record = records.get(output)
-        if record is not None and digest is not None and record.get("sha256") == digest:
+        if (
+            record is not None
+            and digest is not None
+            and record.get("sha256") == digest
+            and record.get("density_sha256") == density_digest
+        ):
             if record.get("status") == "done" and output_matches(out_dir / output, record):
                 skipped.append(dict(record))
                 continue
             if record.get("status") == "failed" and not retry_failed:
                 skipped.append(dict(record))
                 continue
-        todo.append(ShapeTask(source=source, output=output, sha256=digest))
+        todo.append(ShapeTask(source, output, digest, density_file, density_digest))
     return BatchPlan(todo=tuple(todo), skipped=tuple(skipped))
+
+
+def _digest_or_none(path: str | os.PathLike) -> str | None:
+    # the SHA-256 of a file, or None when it cannot be read (the worker reports why)
+    try:
+        return file_sha256(path)
+    except OSError:
+        return None
 
 
 def output_matches(path: str | os.PathLike, record: Mapping) -> bool:
@@ -294,6 +317,8 @@ def shape_record(
         "output_sha256": file_sha256(output_file) if written else None,
         "input": str(task.source),
         "sha256": task.sha256,
+        "density_file": None if task.density_file is None else str(task.density_file),
+        "density_sha256": task.density_sha256,
         "output": task.output,
         "status": "failed" if samples.error is not None else "done",
         "error": samples.error,

@@ -105,7 +105,7 @@ def run_batch(
     # without sampling; the others are submitted
     refused = {task: _unwritable(out_dir / task.output) for task in plan.todo}
     pending = {
-        client.submit(sample_shape, str(task.source), settings, pure=False): task
+        client.submit(sample_shape, str(task.source), settings, task.density_file, pure=False): task
         for task in plan.todo
         if refused[task] is None
     }
@@ -240,7 +240,7 @@ def sample_batch(
     with output_folder(out_dir) as out:
         records = open_manifest(out)
         check_settings(records, settings, out / MANIFEST_NAME)
-        plan = plan_batch(shapes, out, records, retry_failed=retry_failed)
+        plan = plan_batch(shapes, out, records, retry_failed=retry_failed, settings=settings)
         if not plan.todo:
             if on_plan is not None:
                 on_plan(plan)

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..analysis import spacing_stats
 from ..api import sample
-from ..io import load_surface
+from ..io import load_surface, load_vertex_density
 from ..surface import Surface
 from .settings import BatchSettings
 
@@ -123,17 +123,33 @@ def _worker_address() -> str | None:
         return None
 
 
-def sample_shape(source: str | os.PathLike, settings: BatchSettings) -> ShapeSamples:
+def _shape_density(
+    source: str | os.PathLike, settings: BatchSettings, density_file: str | os.PathLike | None
+):
+    # the target density of one shape: its own .npy file, or vertex properties of the mesh
+    if settings.density is None:
+        return None
+    spec = settings.density if density_file is None else os.fspath(density_file)
+    return load_vertex_density(spec, source, settings.n_classes)
+
+
+def sample_shape(
+    source: str | os.PathLike, settings: BatchSettings, density_file: str | os.PathLike | None = None
+) -> ShapeSamples:
     """Sample one mesh file: the task each Dask worker runs.
 
-    Never raises for a bad mesh: the error comes back as ``ShapeSamples.error``, so one bad
-    shape is recorded and the batch goes on.
+    Never raises for a bad mesh or density: the error comes back as ``ShapeSamples.error``,
+    so one bad shape is recorded and the batch goes on.
 
     Parameters
     ----------
     source : str or path-like
         Mesh file.
     settings : BatchSettings
+    density_file : str or path-like, optional
+        The shape's density file, as the batch resolved it
+        (:meth:`BatchSettings.density_file`, which is used when omitted) for a ``{stem}``
+        pattern; ignored otherwise.
 
     Returns
     -------
@@ -141,13 +157,24 @@ def sample_shape(source: str | os.PathLike, settings: BatchSettings) -> ShapeSam
     """
     start, cpu_start = time.perf_counter(), time.process_time()
     worker = _worker_address()
+    if settings.density is None or settings.density_names is not None:
+        density_file = None  # uniform, or the density is in the mesh
+    elif density_file is None:
+        density_file = settings.density_file(source)
     try:
         surface = load_surface(source)
+        density = _shape_density(source, settings, density_file)
         normalization = None
         if settings.normalize == "unit-sphere":
             surface, center, scale = normalize_unit_sphere(surface)
             normalization = {"center": center.tolist(), "scale": scale}
-        result = sample(surface, settings.n, config=settings.config, seed=settings.seed)
+        try:
+            result = sample(surface, settings.n, density=density, config=settings.config, seed=settings.seed)
+        except ValueError as error:
+            # a density of the wrong length or with bad values: name the file it came from
+            if density_file is None or not str(error).startswith("density"):
+                raise
+            raise ValueError(f"{density_file}: {error}") from None
         stats = spacing_stats(result.points, surface.area)
     except Exception as error:  # one bad shape must not stop the batch, whatever it raises
         seconds, cpu = time.perf_counter() - start, time.process_time() - cpu_start
@@ -162,6 +189,8 @@ def sample_shape(source: str | os.PathLike, settings: BatchSettings) -> ShapeSam
         "energy": float(result.energy_history[-1]),
     }
     file_settings = dict(result.settings(), source=os.path.realpath(source), normalize=settings.normalize)
+    if settings.density is not None:
+        file_settings["density"] = settings.density if density_file is None else os.fspath(density_file)
     if normalization is not None:
         file_settings.update(normalize_center=normalization["center"], normalize_scale=normalization["scale"])
     return ShapeSamples(

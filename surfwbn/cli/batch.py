@@ -26,7 +26,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="sample every mesh matching a pattern, on a Dask cluster, resumably",
         description="Put exactly N blue-noise samples on every mesh matching a glob pattern, one Dask "
         "task per mesh, on a local cluster or an existing one. Writes one output per mesh and "
-        "OUT_DIR/manifest.jsonl; a rerun skips the meshes already done.",
+        "OUT_DIR/manifest.jsonl; a rerun skips the meshes done before whose files (and density "
+        "files) are unchanged.",
     )
     batch.add_argument("pattern", help="glob pattern of mesh files, quoted: 'meshes/**/*.obj'")
     add_count_option(batch, "samples per mesh, or per class: 2000,2000")
@@ -39,6 +40,13 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         choices=("none", "unit-sphere"),
         default="none",
         help="unit-sphere: area centroid to the origin, farthest vertex at distance 1 (default none)",
+    )
+    batch.add_argument(
+        "--density",
+        metavar="RULE",
+        help="target density of every mesh: a vertex property each PLY mesh has (names separated by "
+        "commas: one per class), or a .npy file per mesh, one value per vertex, with {stem} for the "
+        "mesh's name: 'densities/{stem}.npy'",
     )
     batch.add_argument(
         "--workers", type=int, help="local cluster: worker processes, one thread each (default: CPU count)"
@@ -89,6 +97,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901
         normalize=args.normalize,
         seed=args.seed,
         config=sampler_config(args, base=BATCH_CONFIG),
+        density=args.density,
     )
     if args.scheduler is not None and args.workers is not None:
         raise ValueError("--workers sets up a local cluster; it cannot be combined with --scheduler")

@@ -23,33 +23,6 @@ from ._common import (
 __all__ = ["add_parser", "run"]
 
 
-def _load_vertex_density(text: str, mesh: Path | None, n_classes: int):
-    import numpy as np
-
-    from ..io import load_vertex_attribute
-
-    if text.lower().endswith(".npy"):
-        path = Path(text)
-        if not path.is_file():
-            raise FileNotFoundError(f"density file not found: {path}")
-        try:
-            values = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as error:
-            raise ValueError(f"{path}: could not read a .npy array ({error})") from None
-        if values.ndim == 2:
-            if len(values) != n_classes:
-                raise ValueError(f"{path}: {len(values)} density rows for {n_classes} classes")
-            return list(values)
-        return values
-    if mesh is None or mesh.suffix.lower() != ".ply":
-        raise ValueError(f"--density {text!r}: a vertex property needs a PLY mesh (or give a .npy file)")
-    names = [name.strip() for name in text.split(",")]
-    if len(names) not in (1, n_classes):
-        raise ValueError(f"--density names {len(names)} properties for {n_classes} classes")
-    values = [load_vertex_attribute(mesh, name) for name in names]
-    return values if len(values) > 1 else values[0]
-
-
 def add_parser(commands: argparse._SubParsersAction) -> None:
     """Register ``sample`` on the subcommand table ``commands``."""
     from fractions import Fraction
@@ -174,6 +147,7 @@ def _config_from(args: argparse.Namespace):
 def _density_from(args: argparse.Namespace, n_classes: int):
     """The target density the options ask for, or None for uniform."""
     from ..api import image_density
+    from ..io import load_vertex_density
 
     if args.density is not None and args.density_image is not None:
         raise ValueError("give either --density or --density-image, not both")
@@ -182,7 +156,7 @@ def _density_from(args: argparse.Namespace, n_classes: int):
     if args.density_image is not None:
         return image_density(args.density_image)
     if args.density is not None:
-        return _load_vertex_density(args.density, args.mesh, n_classes)
+        return load_vertex_density(args.density, args.mesh, n_classes)
     return None
 
 
