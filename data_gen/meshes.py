@@ -359,7 +359,7 @@ def write_mesh(
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m data_gen.meshes", description="Write a synthetic test mesh (OBJ or PLY)."
+        prog=f"python -m {__package__}.meshes", description="Write a synthetic test mesh (OBJ or PLY)."
     )
     shapes = parser.add_subparsers(dest="shape", required=True)
 
@@ -417,7 +417,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         density = made[2] if len(made) == 3 else None
         path = write_mesh(args.output, made[0], made[1], density=density)
     except (ValueError, OSError) as error:
-        print(f"data_gen.meshes {args.shape}: error: {error}", file=sys.stderr)
+        print(f"{__package__}.meshes {args.shape}: error: {error}", file=sys.stderr)
         return 1
     print(f"{args.shape}: {len(made[0])} vertices, {len(made[1])} faces -> {path}")
     return 0

@@ -539,7 +539,7 @@ def noise_level(scan_path: str | Path, mesh_path: str | Path | None = None) -> f
 def main(argv: list[str] | None = None) -> int:
     """Command line: write a scan of a mesh and its ground truth; returns the exit status."""
     parser = argparse.ArgumentParser(
-        prog="python -m data_gen.scans",
+        prog=f"python -m {__package__}.scans",
         description="Write a noisy, uneven scan of a mesh and its ground truth.",
     )
     parser.add_argument("mesh", type=Path, help="triangle mesh (OBJ, PLY, STL, OFF, GLB)")
@@ -603,7 +603,7 @@ def main(argv: list[str] | None = None) -> int:
         truth = write_mesh(truth_path(args.output), vertices, faces)
         write_scan(args.output, scan, normals=args.normals)
     except (ValueError, OSError) as error:
-        print(f"data_gen.scans: error: {str(error).splitlines()[0]}", file=sys.stderr)
+        print(f"{__package__}.scans: error: {str(error).splitlines()[0]}", file=sys.stderr)
         return 1
     print(
         f"{len(scan.points)} points ({int(scan.outlier.sum())} outliers) -> {args.output}; truth -> {truth}"

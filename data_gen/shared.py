@@ -3,7 +3,8 @@
 The larger test meshes (the Stanford bunny, fandisk, cow, suzanne) and a corpus of
 geometry-processing models are not in the repository; they live in a ``shared/`` folder
 inside the checkout or beside it (``shared/data/meshes``, ``shared/data/corpus``). Each
-function returns the folder, or None where it is absent, so that a caller can skip.
+function returns the folder, or None where it is absent, so that a caller can skip; an
+installed copy (``surfwbn_data_gen``, outside a checkout) looks nowhere and always returns None.
 
 Examples
 --------
@@ -20,10 +21,15 @@ from pathlib import Path
 __all__ = ["corpus_dir", "shared_data_dir", "shared_mesh", "shared_meshes_dir"]
 
 ROOT = Path(__file__).resolve().parents[1]
+# the folder above this package is a checkout when it holds the project file; an installed
+# copy sits in site-packages, whose neighbours are no business of its own
+IN_CHECKOUT = (ROOT / "pyproject.toml").is_file()
 
 
 def shared_data_dir() -> Path | None:
     """The ``shared/data`` folder inside the checkout or beside it, or None where there is none."""
+    if not IN_CHECKOUT:
+        return None
     for base in (ROOT, ROOT.parent):
         folder = base / "shared" / "data"
         if folder.is_dir():

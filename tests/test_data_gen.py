@@ -85,3 +85,43 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, args, messag
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_package_runs_under_its_installed_name(tmp_path):
+    # installed, data_gen/ is the package surfwbn_data_gen: the same files under that name, in
+    # a fresh interpreter without the checkout on its path, write the same bytes, and their
+    # errors give the name they run under
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(meshes.__file__).resolve().parents[1]
+    shutil.copytree(
+        root / "data_gen",
+        tmp_path / "site" / "surfwbn_data_gen",
+        ignore=shutil.ignore_patterns("__pycache__"),
+    )
+    env = {"PYTHONPATH": str(tmp_path / "site"), "PATH": "/usr/bin:/bin"}
+    code = "import surfwbn_data_gen.shared as s; print(s.__file__, s.shared_data_dir())"
+    argv = [
+        sys.executable,
+        "-m",
+        "surfwbn_data_gen.meshes",
+        "sphere",
+        "--subdivisions",
+        "1",
+        "-o",
+        "ball.obj",
+    ]
+    run = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stderr
+    assert meshes.main(["sphere", "--subdivisions", "1", "-o", str(tmp_path / "same.obj")]) == 0
+    assert (tmp_path / "ball.obj").read_bytes() == (tmp_path / "same.obj").read_bytes()
+    bad = subprocess.run([*argv[:-1], "ball.stl"], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert bad.returncode == 1 and bad.stderr.startswith("surfwbn_data_gen.meshes sphere: error: ")
+    imported = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True
+    )
+    location, shared = imported.stdout.split()
+    assert location.startswith(str(tmp_path)) and shared == "None"  # outside a checkout: not looked for

@@ -151,14 +151,17 @@ def test_display_detection():
     assert display_available({}, "darwin") and display_available({}, "win32")
 
 
-def test_pyproject_installs_the_viewer_and_every_subpackage():
+def test_pyproject_installs_the_viewer_the_data_generators_and_every_subpackage():
     table = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     assert table["package-dir"]["surfwbn_viewer"] == "viewers"
+    assert table["package-dir"]["surfwbn_data_gen"] == "data_gen"
     packages = set(table["packages"])
     found = {
         ".".join(path.parent.relative_to(ROOT).parts) for path in (ROOT / "surfwbn").rglob("__init__.py")
     }
-    assert found <= packages
+    assert found | {"surfwbn_viewer", "surfwbn_data_gen"} <= packages
+    # data_gen has no subpackage that the list would have to name
+    assert [path.parent for path in (ROOT / "data_gen").rglob("__init__.py")] == [ROOT / "data_gen"]
     assert Path(viewer.__file__).resolve().parent == (ROOT / "viewers").resolve()
 
 
