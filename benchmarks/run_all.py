@@ -27,6 +27,8 @@ Sections (``--skip`` any of them):
 - ``scaling``: the bunny at n = 5k, 20k, 50k, 100k (quick: 1k, 2k, 5k): set-up time, time
   per outer iteration, peak memory, and the exponents of power laws fitted to both.
 - ``large``: n = 100k on the bunny subdivided twice (1.1M faces; not in quick).
+- The set-up of the ``scaling`` and ``large`` runs by stage (the stages the package reports
+  on its ``surfwbn.progress`` logger), beside the time of the iterations.
 - ``classes``: Table II, 512 per class, ratio 1/16, 2, 3 (every subset) and 7 classes,
   against the paper's GPU figures (quick: 2 classes).
 
@@ -39,6 +41,7 @@ are reported, never checked.
 from __future__ import annotations
 
 import argparse
+import logging
 import multiprocessing
 import os
 import resource
@@ -46,6 +49,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import _common
@@ -162,18 +167,19 @@ def run_case(case: dict) -> dict:
         # the fastest of the case's runs (the same samples each time, same seed)
         for _ in range(case.get("repeats", 1)):
             run_stamps: list[float] = []
-            begin = time.perf_counter()
-            run = surfwbn.sample(
-                surface,
-                case["counts"] if "counts" in case else case["n"],
-                seed=0,
-                callback=lambda state, stamps=run_stamps: stamps.append(time.perf_counter()),
-                **({"combos": case["combos"]} if "combos" in case else {}),
-                **options,
-            )
-            elapsed = time.perf_counter() - begin
+            with _stage_seconds() as run_stages:
+                begin = time.perf_counter()
+                run = surfwbn.sample(
+                    surface,
+                    case["counts"] if "counts" in case else case["n"],
+                    seed=0,
+                    callback=lambda state, stamps=run_stamps: stamps.append(time.perf_counter()),
+                    **({"combos": case["combos"]} if "combos" in case else {}),
+                    **options,
+                )
+                elapsed = time.perf_counter() - begin
             if elapsed < seconds:
-                seconds, start, stamps, result = elapsed, begin, run_stamps, run
+                seconds, start, stamps, result, stages = elapsed, begin, run_stamps, run, run_stages
         points = result.points
         iterations = result.iterations
         # set-up: quadrature, projector and start, up to the first iteration's own time
@@ -183,6 +189,7 @@ def run_case(case: dict) -> dict:
             estimated_memory_mb=estimate / 2**20,
             iterations=iterations,
             setup_seconds=stamps[0] - start - per_iteration,
+            setup_stages=stages,
             seconds_per_iteration=per_iteration,
             quadrature_size=result.quadrature_size,
         )
@@ -216,6 +223,29 @@ def run_case(case: dict) -> dict:
     if case.get("quality", True):
         row.update(quality(points, surface))
     return row
+
+
+@contextmanager
+def _stage_seconds() -> Iterator[dict[str, float]]:
+    # the seconds of each top-level set-up stage the package reports on its progress
+    # logger (projector, quadrature, feature lines, trees, first layout), summed by name
+    from surfwbn._progress import LOGGER
+
+    seconds: dict[str, float] = {}
+
+    class Collect(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            if getattr(record, "seconds", None) is not None and getattr(record, "depth", 0) == 0:
+                seconds[record.stage] = seconds.get(record.stage, 0.0) + record.seconds
+
+    handler, level = Collect(), LOGGER.level
+    LOGGER.addHandler(handler)
+    LOGGER.setLevel(logging.INFO)
+    try:
+        yield seconds
+    finally:
+        LOGGER.removeHandler(handler)
+        LOGGER.setLevel(level)
 
 
 def _in_fresh_process(case: dict) -> dict:
@@ -318,6 +348,25 @@ def _fmt(value, digits=3) -> str:
     return str(value)
 
 
+def _stage_table(rows: list[dict]) -> list[str]:
+    # the set-up of each run by stage, in seconds; "other" is the rest of the set-up
+    # (checks, the problem's arrays) and the first iteration's start
+    names = list(dict.fromkeys(name for r in rows for name in r["setup_stages"]))
+    lines = [
+        "| input | n | " + " | ".join(names) + " | other | set-up (s) | iterations (s) |",
+        "|---|---|" + "---|" * (len(names) + 3),
+    ]
+    for r in rows:
+        stages = r["setup_stages"]
+        other = r["setup_seconds"] - sum(stages.values())
+        iterating = r["seconds_per_iteration"] * r["iterations"]
+        cells = " | ".join(f"{stages.get(name, 0.0):.2f}" for name in names)
+        lines.append(
+            f"| {r['mesh']} | {r['n']} | {cells} | {other:.2f} | {r['setup_seconds']:.2f} | {iterating:.2f} |"
+        )
+    return [*lines, ""]
+
+
 def markdown(rows: list[dict], summary: dict) -> str:
     """The tables as Markdown."""
     lines = []
@@ -366,6 +415,9 @@ def markdown(rows: list[dict], summary: dict) -> str:
             f"peak memory k = {summary['exponent_peak_memory']:.2f}.",
             "",
         ]
+    staged = [r for r in rows if r["section"] in ("scaling", "large") and r.get("setup_stages")]
+    if staged:
+        lines += _stage_table(staged)
     startup = [r for r in rows if r["section"] == "startup"]
     if startup:
         lines += ["| start-up (fresh process) | time (s) |", "|---|---|"]

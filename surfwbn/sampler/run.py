@@ -11,6 +11,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._progress import stage
 from .._validate import random_generator
 from ..classes import ClassSpec, PointMeasures
 from ..density import DensityLike
@@ -64,7 +65,8 @@ def sample_surface(
     if origin is not None:
         density, targets, callback = _moved_inputs(origin, density, targets, callback)
     problem = prepare(moved, counts, config, density=density, targets=targets)
-    state = initial_state(problem, seed)
+    with stage("first layout"):
+        state = initial_state(problem, seed)
     cap = problem.config.iteration_cap(problem.spec.n_classes)
     while state.iteration < cap and not state.converged:
         state = step(problem, state)
