@@ -299,7 +299,7 @@ _GAP_COSINE = -0.9
 # Push steps of a separation: the last one runs until no pair is left (or the cap); those
 # before it only thin the close pairs out, since the next transport step moves the samples
 # again, and a surface whose parts overlap keeps re-forming hundreds of pairs each time
-_FINAL_PUSH_STEPS = 100
+_FINAL_PUSH_STEPS = 400
 _INTERIM_PUSH_STEPS = 20
 
 
