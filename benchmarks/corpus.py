@@ -15,7 +15,8 @@ d_hex = sqrt(2 A / (sqrt(3) N)) the nearest-neighbour statistics delta_min, its 
 percentile and delta_avg (as ``benchmarks/run_all.py``), the same-sheet delta_avg (the
 nearest neighbour among the samples whose normals agree, which on a part thinner than the
 spacing is the spacing along each side, see ``surfwbn.analysis.same_sheet_stats``), the
-coefficient of variation of the area each sample captures and the coverage radius (the
+coefficient of variation of the area each sample captures, in space and on its own sheet
+(``surfwbn.analysis.capacity_stats`` with normals), and the coverage radius (the
 largest distance from the surface to a sample). The Markdown gives, per method and
 metric, the worst mesh first, then every row sorted by delta_min, worst first.
 
@@ -49,6 +50,7 @@ METRICS = {
     "delta_avg": ("δ_avg", True),
     "same_sheet_delta_avg": ("δ_avg sheet", True),
     "capacity_cv": ("cap cv", False),
+    "same_sheet_capacity_cv": ("cap cv sheet", False),
     "coverage_radius": ("cover", False),
 }
 _SUFFIXES = (".obj", ".off", ".ply", ".stl")
@@ -104,7 +106,7 @@ def available_peers(asked: list[str] | None = None) -> tuple[list[str], list[str
 
 def measure(points: np.ndarray, surface) -> dict:
     """Every metric of the module text for samples ``points`` on ``surface``."""
-    from surfwbn.analysis import coverage_radius, same_sheet_stats
+    from surfwbn.analysis import capacity_stats, coverage_radius, same_sheet_stats
     from surfwbn.projection import build_projector, project
     from surfwbn.surface import refine
 
@@ -114,6 +116,10 @@ def measure(points: np.ndarray, surface) -> dict:
     under = project(build_projector(surface, pieces), points)
     normals = surface.face_normals[under.face_index]
     row["same_sheet_delta_avg"] = same_sheet_stats(points, normals, surface.area).delta_avg
+    piece_normals = surface.face_normals[pieces.parent_face]
+    row["same_sheet_capacity_cv"] = capacity_stats(
+        points, pieces.centroids, pieces.areas, normals=normals, quad_normals=piece_normals
+    ).cv
     row["coverage_radius"] = coverage_radius(points, surface.area, pieces.centroids)
     return row
 

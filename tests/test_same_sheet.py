@@ -63,3 +63,29 @@ def test_analysis_reports_the_same_sheet_spacing_of_a_folded_sheet():
     assert summary["delta_avg"] < 0.2
     assert summary["same_sheet_delta_avg"] > 0.8
     assert summary["same_sheet_delta_min"] <= summary["same_sheet_delta_avg"]
+
+
+def test_same_sheet_capacity_follows_each_side_of_a_thin_sheet():
+    # the two sides of a unit square sheet 1e-3 thick: a 10 x 10 grid of samples at the
+    # centres of its cells above, a 5 x 5 grid below where the surface weighs a quarter as
+    # much per area, so that on its own side every sample holds the same mass exactly;
+    # through space the upper samples take most of the lower side's mass
+    from surfwbn.analysis import capacity_stats
+
+    def grid(count: int, z: float) -> np.ndarray:
+        x, y = np.meshgrid((np.arange(count) + 0.5) / count, (np.arange(count) + 0.5) / count)
+        return np.column_stack([x.ravel(), y.ravel(), np.full(x.size, z)])
+
+    upper, lower, pieces = grid(10, 1e-3), grid(5, 0.0), grid(80, 0.0)
+    points = np.vstack([upper, lower])
+    quad = np.vstack([pieces + [0, 0, 1e-3], pieces])
+    masses = np.concatenate([np.ones(len(pieces)), np.full(len(pieces), 0.25)])
+    up, down = np.array([0.0, 0, 1]), np.array([0.0, 0, -1])
+    normals = np.vstack([np.tile(up, (len(upper), 1)), np.tile(down, (len(lower), 1))])
+    quad_normals = np.repeat([up, down], len(pieces), axis=0)
+    sheet = capacity_stats(points, quad, masses, normals=normals, quad_normals=quad_normals)
+    assert sheet.cv < 1e-12
+    through = capacity_stats(points, quad, masses)
+    assert through.cv > 0.2
+    with pytest.raises(ValueError, match="both normals and quad_normals"):
+        capacity_stats(points, quad, masses, normals=normals)

@@ -22,6 +22,7 @@ from .plane_spectrum import PlaneSpectrum, plane_spectrum
 from .spacing import (
     CapacityStats,
     SpacingStats,
+    capacity_stats,
     hex_spacing,
     interior_mask_square,
     orientational_order,
@@ -212,6 +213,9 @@ class SetAnalysis:
         Nearest-neighbour spacing among the samples whose normals agree (see
         :func:`surfwbn.analysis.same_sheet_stats`): on a part thinner than the spacing,
         the spacing along each side rather than across the part.
+    same_sheet_capacity : CapacityStats or None
+        Area captured per sample on its own sheet (each piece of the surface to the nearest
+        sample whose normal agrees with its own, :func:`surfwbn.analysis.capacity_stats`).
     """
 
     name: str
@@ -226,6 +230,7 @@ class SetAnalysis:
     plane: PlaneSpectrum | None
     dda: DifferentialSpectrum | None
     same_sheet: SpacingStats | None = None
+    same_sheet_capacity: CapacityStats | None = None
 
     def summary(self) -> dict:
         """The scalar statistics, JSON-ready (None where a statistic is undefined)."""
@@ -242,6 +247,9 @@ class SetAnalysis:
             "q6": self.orientational_order,
             "capacity_cv": self.capacity.cv,
             "capacity_max_over_mean": self.capacity.max_over_mean,
+            "same_sheet_capacity_cv": (
+                None if self.same_sheet_capacity is None else self.same_sheet_capacity.cv
+            ),
             "coverage_radius": self.coverage_radius,
             "distance_to_surface_max": self.distance_max,
             "distance_to_surface_mean": self.distance_mean,
@@ -335,6 +343,10 @@ def analyze_points(
         min_over_mean=float(captured.min() / captured.mean()),
     )
     coverage = float(gap.max() / d_hex)
+    piece_normals = surface.face_normals[domain.pieces.parent_face]
+    sheet_capacity = capacity_stats(
+        points, domain.pieces.centroids, domain.pieces.areas, normals=normals, quad_normals=piece_normals
+    )
     plane = dda = None
     if domain.square:
         order = orientational_order(points[:, :2], periodic=True)
@@ -368,4 +380,5 @@ def analyze_points(
         plane=plane,
         dda=dda,
         same_sheet=same_sheet,
+        same_sheet_capacity=sheet_capacity,
     )

@@ -125,23 +125,43 @@ def same_sheet_stats(
     n = len(points)
     if n < 2:
         raise ValueError(f"need at least 2 points for a nearest neighbour, got {n}")
-    tree = cKDTree(points)
-    nearest = np.full(n, np.inf)
-    todo = np.arange(n)
+    nearest, _ = _nearest_agreeing(cKDTree(points), normals, points, normals, exclude=np.arange(n))
+    return _relative_spacing(nearest, area, n, mask)
+
+
+def _nearest_agreeing(
+    tree: cKDTree,
+    normals: np.ndarray,
+    query_points: np.ndarray,
+    query_normals: np.ndarray,
+    *,
+    exclude: np.ndarray | None = None,
+    min_cosine: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    # for each query, the nearest point j of the tree whose normal agrees with the query's
+    # (n_j . n_q > min_cosine), other than exclude[q]: (q,) distances and indices; where
+    # none agrees, the nearest such point whatever its normal
+    q, n = len(query_points), tree.n
+    skip = 0 if exclude is None else 1
+    distance_out, index_out = np.full(q, np.inf), np.zeros(q, dtype=np.int64)
+    todo = np.arange(q)
     k = min(16, n)
     while len(todo):
-        distance, index = tree.query(points[todo], k=k)
+        distance, index = tree.query(query_points[todo], k=k)
         distance, index = distance.reshape(len(todo), k), index.reshape(len(todo), k)
-        agree = np.einsum("ij,ikj->ik", normals[todo], normals[index]) > 0
-        agree &= index != todo[:, None]
+        agree = np.einsum("ij,ikj->ik", query_normals[todo], normals[index]) > min_cosine
+        if exclude is not None:
+            agree &= index != exclude[todo][:, None]
         found = agree.any(axis=1)
         first = np.argmax(agree, axis=1)
-        nearest[todo[found]] = distance[found, first[found]]
+        distance_out[todo[found]] = distance[found, first[found]]
+        index_out[todo[found]] = index[found, first[found]]
         if k == n:
-            nearest[todo[~found]] = distance[~found, 1]
+            distance_out[todo[~found]] = distance[~found, skip]
+            index_out[todo[~found]] = index[~found, skip]
             break
         todo, k = todo[~found], min(4 * k, n)
-    return _relative_spacing(nearest, area, n, mask)
+    return distance_out, index_out
 
 
 def _relative_spacing(nearest: np.ndarray, area: float, n: int, mask: np.ndarray | None) -> SpacingStats:
@@ -185,8 +205,26 @@ class CapacityStats:
     min_over_mean: float
 
 
-def captured_areas(points: np.ndarray, quad_points: np.ndarray, quad_masses: np.ndarray) -> np.ndarray:
+# normals facing away more than this: the two sides of a thin part (a crease's two faces,
+# at right angles or sharper than that, still count as one sheet for the capacity)
+_FACING_AWAY = -0.5
+
+
+def captured_areas(
+    points: np.ndarray,
+    quad_points: np.ndarray,
+    quad_masses: np.ndarray,
+    *,
+    normals: np.ndarray | None = None,
+    quad_normals: np.ndarray | None = None,
+) -> np.ndarray:
     """Area (mass) each sample captures when every quadrature point goes to its nearest sample.
+
+    With ``normals`` and ``quad_normals``, each quadrature point goes to the nearest sample
+    on its own sheet, the nearest whose normal does not face away from its own
+    (n_sample . n_quad > -1/2; the nearest of all where none does): on a part thinner than
+    the spacing the nearest sample in space may sit on the other side, and the captured
+    areas would measure the thickness rather than the spread.
 
     Parameters
     ----------
@@ -196,6 +234,10 @@ def captured_areas(points: np.ndarray, quad_points: np.ndarray, quad_masses: np.
         A dense area-weighted quadrature of the surface (m >> n).
     quad_masses : (m,) float array
         Its masses (areas).
+    normals : (n, 3) float array, optional
+        Unit normals at the samples, consistently oriented.
+    quad_normals : (m, 3) float array, optional
+        Unit normals at the quadrature points, oriented as ``normals``.
 
     Returns
     -------
@@ -208,12 +250,33 @@ def captured_areas(points: np.ndarray, quad_points: np.ndarray, quad_masses: np.
     >>> captured_areas(np.array([[0.0, 0, 0], [3.0, 0, 0]]), grid, np.ones(4)).tolist()
     [2.0, 2.0]
     """
-    _, owner = cKDTree(points).query(quad_points, k=1)
+    if (normals is None) != (quad_normals is None):
+        raise ValueError("give both normals and quad_normals, or neither")
+    if normals is None:
+        _, owner = cKDTree(points).query(quad_points, k=1)
+    else:
+        normals, quad_normals = np.asarray(normals, np.float64), np.asarray(quad_normals, np.float64)
+        if normals.shape != np.shape(points) or quad_normals.shape != np.shape(quad_points):
+            raise ValueError(
+                f"normals must have the shape of points {np.shape(points)} and quad_normals that of "
+                f"quad_points {np.shape(quad_points)}, got {normals.shape} and {quad_normals.shape}"
+            )
+        tree = cKDTree(points)
+        _, owner = _nearest_agreeing(tree, normals, quad_points, quad_normals, min_cosine=_FACING_AWAY)
     return np.bincount(owner, weights=quad_masses, minlength=len(points))
 
 
-def capacity_stats(points: np.ndarray, quad_points: np.ndarray, quad_masses: np.ndarray) -> CapacityStats:
+def capacity_stats(
+    points: np.ndarray,
+    quad_points: np.ndarray,
+    quad_masses: np.ndarray,
+    *,
+    normals: np.ndarray | None = None,
+    quad_normals: np.ndarray | None = None,
+) -> CapacityStats:
     """Capacity (Voronoi area) uniformity of samples, measured with a dense quadrature.
+
+    With ``normals`` and ``quad_normals``, the same-sheet capacity (see :func:`captured_areas`).
 
     Parameters
     ----------
@@ -223,12 +286,14 @@ def capacity_stats(points: np.ndarray, quad_points: np.ndarray, quad_masses: np.
         A dense area-weighted quadrature of the surface (m >> n).
     quad_masses : (m,) float array
         Its masses.
+    normals, quad_normals : (n, 3) and (m, 3) float arrays, optional
+        Unit normals at the samples and at the quadrature points.
 
     Returns
     -------
     CapacityStats
     """
-    captured = captured_areas(points, quad_points, quad_masses)
+    captured = captured_areas(points, quad_points, quad_masses, normals=normals, quad_normals=quad_normals)
     mean = captured.mean()
     return CapacityStats(
         cv=float(captured.std() / mean),
