@@ -193,3 +193,42 @@ def test_adaptive_dda_from_the_command_line(tmp_path):
     )
     (stats,) = json.loads(out.read_text())["files"][0]["sets"]
     assert abs(stats["dda_low_frequency_power"] - 1) < 0.35  # random points of the ramp: white once rescaled
+
+
+def test_png_pictures_one_per_sample_file(sphere_mesh, tmp_path, capsys):
+    # the samples drawn on their surface: the picture's pixels change where the classes
+    # are (two colours), one file per sample file, named after it
+    from surfwbn.io import read_image
+
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(400, 3))
+    points /= np.linalg.norm(points, axis=1, keepdims=True)
+    one, two = tmp_path / "one.npz", tmp_path / "two.npz"
+    save_samples(one, points, points, settings={"source": str(sphere_mesh)})
+    save_samples(two, points, points, classes=np.arange(400) % 2, settings={"source": str(sphere_mesh)})
+    png = tmp_path / "pic.png"
+    assert main(["analyze", str(one), str(two), "--png", str(png), "--view", "front", "-q"]) == 0
+    assert not png.exists()
+    single = read_image(tmp_path / "pic_one.png")
+    double = read_image(tmp_path / "pic_two.png")
+    assert single.shape == double.shape and single.ndim == 3
+    # the second class's colour (shaded) appears only where there are two classes
+    from surfwbn.convert import CLASS_COLOURS
+
+    def hue_share(image, colour):
+        rgb = image[..., :3].reshape(-1, 3)
+        unit = colour / np.linalg.norm(colour)
+        norm = np.linalg.norm(rgb, axis=1)
+        return float(np.mean((norm > 0.1) & (rgb @ unit > 0.995 * norm)))
+
+    second = CLASS_COLOURS[1] / 255.0
+    assert hue_share(double, second) > 0.01
+    assert hue_share(single, second) < 0.1 * hue_share(double, second)
+    # one sample file: the picture is the path given
+    assert main(["analyze", str(one), "--png", str(png), "-q"]) == 0 and png.is_file()
+    capsys.readouterr()  # the warning that the points lie a little off the faceted sphere
+    _fails(capsys, ["analyze", str(one), "--png", str(tmp_path / "x.jpg")], "must end in .png")
+    twin = tmp_path / "sub"
+    twin.mkdir()
+    save_samples(twin / "one.npz", points, points, settings={"source": str(sphere_mesh)})
+    _fails(capsys, ["analyze", str(one), str(twin / "one.npz"), "--png", str(png)], "share a name")

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from .._progress import stage
+from ._common import add_view_option, check_png
 
 __all__ = ["add_parser", "run"]
 
@@ -33,6 +34,13 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     domain.add_argument("--mesh", type=Path, help="the mesh the samples lie on (OBJ, PLY, STL, OFF, GLB)")
     domain.add_argument("--square", action="store_true", help="the samples lie in the unit square (2D)")
     analyze.add_argument("--plot", type=Path, help="write a PNG: spectrum, radial mean, anisotropy per set")
+    analyze.add_argument(
+        "--png",
+        type=Path,
+        help="write a PNG of the samples on their surface, coloured by class (with several sample "
+        "files, one each: PNG's name followed by _ and the sample file's stem)",
+    )
+    add_view_option(analyze)
     analyze.add_argument("--json", type=Path, help="write every statistic and curve as JSON")
     analyze.add_argument(
         "--adaptive",
@@ -105,6 +113,22 @@ def _sets(points, classes):
     return out + [("union", points)]
 
 
+def _picture(png: Path, path: Path, samples, points, classes, surface, square: bool, view: str) -> None:
+    # the samples of one file on their surface, as `surfwbn sample --png` draws them
+    from ..plotting import render_samples_png, surface_geometry
+
+    stage("rendering")(render_samples_png)(
+        png,
+        points,
+        samples.normals,
+        classes=classes,
+        planar=square,
+        title=f"{path.name}: {len(points)} samples",
+        view=view,
+        **surface_geometry(surface),
+    )
+
+
 def _cell(value) -> str:
     return "-" if value is None else f"{value:.3f}"
 
@@ -117,15 +141,32 @@ def run(args: argparse.Namespace) -> int:
 
     _check_output(args.plot, ".png", "--plot")
     _check_output(args.json, ".json", "--json")
+    check_png(args.png)
     if not np.isfinite(args.window) or args.window <= 0:
         raise ValueError(f"--window must be a positive number, got {args.window}")
-    # both outputs checked before any reading; neither appears unless both are written
-    with outputs({"--json": args.json, "--plot picture": args.plot}):
-        return _analyze(args)
+    pictures = picture_paths(args.png, args.samples)
+    # every output checked before any reading; none appears unless all are written
+    destinations = {"--json": args.json, "--plot picture": args.plot}
+    destinations.update({f"--png picture {path}": path for path in pictures})
+    with outputs(destinations):
+        return _analyze(args, pictures)
+
+
+def picture_paths(png: Path | None, samples: list[Path]) -> list[Path]:
+    """The ``--png`` picture of each sample file: ``png`` itself for one file, else
+    ``<png stem>_<sample stem>.png`` beside it (an error where two files share a stem)."""
+    if png is None:
+        return []
+    if len(samples) == 1:
+        return [png]
+    paths = [png.with_name(f"{png.stem}_{sample.stem}.png") for sample in samples]
+    if len(set(paths)) < len(paths):
+        raise ValueError("--png: two sample files share a name; analyse them one at a time for pictures")
+    return paths
 
 
 # a straight sequence of checks, each a branch of its own, before one analysis
-def _analyze(args: argparse.Namespace) -> int:  # noqa: C901
+def _analyze(args: argparse.Namespace, pictures: list[Path]) -> int:  # noqa: C901
     import numpy as np
 
     from .._atomic import atomic_write
@@ -161,6 +202,8 @@ def _analyze(args: argparse.Namespace) -> int:  # noqa: C901
             analyze = stage(f"analysis of {path} ({name})")(analyze_points)
             sets.append(analyze(subset, domain, name=name, density=density, window=args.window))
         results.append((path, source, sets))
+        if pictures:
+            _picture(pictures[len(results) - 1], path, samples, points, classes, surface, square, args.view)
 
     header = [
         "file",
