@@ -92,13 +92,29 @@ def close_pairs(
     return _too_close(points, radii, pairs, margin, fixed, apart, normals)
 
 
+# Neighbours a moved point's search returns at once; a point with more within reach (only
+# in a cluster far denser than the bound) has them found by a ball search
+_NEAR_K = 12
+
+
 def _pairs_near(points: np.ndarray, subset: np.ndarray, tree: cKDTree, reach: float) -> np.ndarray:
     # every pair (i < j) with i or j in ``subset`` closer than ``reach``, found in a tree of
     # earlier positions: ``reach`` covers the farthest any point has moved since
-    found = cKDTree(points[subset]).sparse_distance_matrix(tree, reach, output_type="ndarray")
-    first, second = subset[found["i"]], found["j"].astype(np.int64)
-    keep = first != second
-    low, high = np.minimum(first[keep], second[keep]), np.maximum(first[keep], second[keep])
+    k = min(_NEAR_K, tree.n)
+    distance, index = tree.query(points[subset], k=k, distance_upper_bound=reach)
+    distance, index = distance.reshape(len(subset), k), index.reshape(len(subset), k)
+    found = np.isfinite(distance) & (index != subset[:, None])
+    first = np.broadcast_to(subset[:, None], index.shape)[found]
+    second = index[found].astype(np.int64)
+    crowded = np.flatnonzero(np.isfinite(distance[:, -1]))
+    if len(crowded):
+        balls = tree.query_ball_point(points[subset[crowded]], reach)
+        sizes = np.array([len(ball) for ball in balls])
+        first = np.concatenate([first, np.repeat(subset[crowded], sizes)])
+        second = np.concatenate([second, np.concatenate([np.asarray(b, dtype=np.int64) for b in balls])])
+        keep = first != second
+        first, second = first[keep], second[keep]
+    low, high = np.minimum(first, second), np.maximum(first, second)
     # each pair once, in the order np.unique(pairs, axis=0) gives, by a scalar key (a
     # row-wise unique sorts a structured view, ten times slower)
     key = np.unique(low * len(points) + high)

@@ -34,6 +34,8 @@ def test_pairs_near_moved_points_are_every_such_pair_once():
 
     rng = np.random.default_rng(3)
     earlier = rng.random((400, 3))
+    # a cluster of 40 within reach of each other: more than one search returns at once
+    earlier[:40] = earlier[0] + rng.normal(0, 0.01, (40, 3))
     points = earlier + rng.normal(0, 0.002, earlier.shape)
     subset = np.sort(rng.choice(400, 90, replace=False))
     reach = 0.12
