@@ -8,7 +8,7 @@ surface and away from the mesh's open borders, the holes found in the scan, the 
 distance to the true mesh over d_hex, delta_min / delta_avg, the share of the sparse
 half's true area its cells' pieces cover (by the nearest face), and the times of reading
 the cloud (normals, outliers, areas) and of sampling. ``--density subsample`` draws the
-step as a random subsample of a uniform scan, ``--corpus NAME`` adds a corpus mesh and
+step as a random subsample of a uniform scan, ``--corpus NAME`` adds a corpus mesh (its file name) and
 ``--uneven-only`` leaves out the noisy and the denser scans. Prints a table and writes it
 with the JSON to ``benchmarks/results/bench_pointcloud.json`` and ``.md`` (``--out``).
 
@@ -125,8 +125,10 @@ def main() -> int:
         meshes["bunny"] = load_surface(bunny)
     for name in args.corpus:
         path = _common.find_mesh(corpus_dir(), name)
-        if path is not None:
-            meshes[Path(name).stem] = load_surface(path)
+        if path is None:
+            have = sorted(p.name for p in corpus_dir().iterdir()) if corpus_dir() is not None else []
+            parser.error(f"--corpus {name}: no such corpus mesh (have: {', '.join(have) or 'no corpus'})")
+        meshes[Path(name).stem] = load_surface(path)
     cases = _cases(meshes, args.points, args.density, args.uneven_only)
     rows = []
     mesh_quality = {}
