@@ -47,9 +47,12 @@ __all__ = [
     "merge_rows",
     "nearest_listed",
     "cluster_totals",
+    "face_shape",
     "lattice_pieces",
     "grid_clusters",
+    "pair_order",
     "empty_radii",
+    "interleaved_bits",
     "kernels_cached",
     "compiled_kernels",
     "warm_up",
@@ -229,13 +232,17 @@ if AVAILABLE:
             out[i] = best if bound > 0 and best_distance <= bound * bound else -1
 
     @njit(parallel=True, cache=True)
-    def _lattice_pieces(corners, faces, divisions, offsets, out):
+    def _lattice_pieces(corners, faces, divisions, face_areas, offsets, out, out_areas, out_parents):
         # the centroids of the k^2 sub-triangles of each face, upward ones then downward,
-        # each in (i, j) order, as _lattice_centroids lays them
+        # each in (i, j) order, as _lattice_centroids lays them, their areas and face
         for f in prange(len(faces)):
             face = faces[f]
             k = divisions[f]
             p = offsets[f]
+            area = face_areas[face] / np.float64(k * k)
+            for q in range(p, p + k * k):
+                out_areas[q] = area
+                out_parents[q] = face
             for down in range(2):
                 shift = (2.0 / 3.0) if down else (1.0 / 3.0)
                 for i in range(k):
@@ -248,6 +255,32 @@ if AVAILABLE:
                             e2 = corners[face, 2, axis] - origin
                             out[p, axis] = origin + b1 * e1 + b2 * e2
                         p += 1
+
+    @njit(parallel=True, cache=True)
+    def _face_shape(corners, tiny, longest, height):
+        # each face's longest edge and its height over it (twice its area over that edge),
+        # as numpy's norms and cross product sum them: ((x + y) + z)
+        for f in prange(corners.shape[0]):
+            best = 0.0
+            for i in range(3):
+                j = (i + 2) % 3
+                dx = corners[f, i, 0] - corners[f, j, 0]
+                dy = corners[f, i, 1] - corners[f, j, 1]
+                dz = corners[f, i, 2] - corners[f, j, 2]
+                length = np.sqrt((dx * dx + dy * dy) + dz * dz)
+                if i == 0 or length > best:
+                    best = length
+            ax = corners[f, 1, 0] - corners[f, 0, 0]
+            ay = corners[f, 1, 1] - corners[f, 0, 1]
+            az = corners[f, 1, 2] - corners[f, 0, 2]
+            bx = corners[f, 2, 0] - corners[f, 1, 0]
+            by = corners[f, 2, 1] - corners[f, 1, 1]
+            bz = corners[f, 2, 2] - corners[f, 1, 2]
+            cx = ay * bz - az * by
+            cy = az * bx - ax * bz
+            cz = ax * by - ay * bx
+            longest[f] = best
+            height[f] = np.sqrt((cx * cx + cy * cy) + cz * cz) / max(best, tiny)
 
     @njit(cache=True)
     def _cluster_totals(cluster, areas, points, normals, mass, point_sums, normal_sums):
@@ -279,21 +312,55 @@ if AVAILABLE:
             out[i] = x + extent[0] * (y + extent[1] * z)
         return extent
 
+    @njit(cache=True, inline="always")
+    def _popcount(word):
+        # set bits of a uint64 (the SWAR count)
+        pairs = np.uint64(0x3333333333333333)
+        word = word - ((word >> np.uint64(1)) & np.uint64(0x5555555555555555))
+        word = (word & pairs) + ((word >> np.uint64(2)) & pairs)
+        word = (word + (word >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
+        return np.int64((word * np.uint64(0x0101010101010101)) >> np.uint64(56))
+
     @njit(cache=True)
     def _dense_ranks(keys, size, out):
-        # rank of each key among the distinct keys in ascending order, through a table of
-        # all ``size`` possible keys; returns the count of distinct keys
-        seen = np.zeros(size, dtype=np.int32)
+        # rank of each key among the distinct keys in ascending order, through a bitmap of
+        # all ``size`` possible keys and the count of keys before each of its words;
+        # returns the count of distinct keys
+        words = (size + 63) // 64
+        bitmap = np.zeros(words, dtype=np.uint64)
         for i in range(len(keys)):
-            seen[keys[i]] = 1
+            bitmap[keys[i] >> 6] |= np.uint64(1) << np.uint64(keys[i] & 63)
+        before = np.empty(words, dtype=np.int64)
         count = 0
-        for k in range(size):
-            if seen[k]:
-                seen[k] = count
-                count += 1
+        for w in range(words):
+            before[w] = count
+            count += _popcount(bitmap[w])
         for i in range(len(keys)):
-            out[i] = seen[keys[i]]
+            w = keys[i] >> 6
+            below = bitmap[w] & ((np.uint64(1) << np.uint64(keys[i] & 63)) - np.uint64(1))
+            out[i] = before[w] + _popcount(below)
         return count
+
+    @njit(cache=True, inline="always")
+    def _counting_pass(keys, size, order, out):
+        # ``order`` stably sorted by keys[order] (in [0, size)) into ``out``
+        start = np.zeros(size + 1, dtype=np.int64)
+        for t in range(len(order)):
+            start[keys[order[t]] + 1] += 1
+        for k in range(size):
+            start[k + 1] += start[k]
+        for t in range(len(order)):
+            i = order[t]
+            out[start[keys[i]]] = i
+            start[keys[i]] += 1
+
+    @njit(cache=True)
+    def _pair_order(first, second, size, out):
+        # the stable order of the pairs (first, second), both in [0, size): two counting
+        # sorts, by the second then by the first
+        by_second = np.empty(len(first), dtype=np.int64)
+        _counting_pass(second, size, np.arange(len(first)), by_second)
+        _counting_pass(first, size, by_second, out)
 
     @njit(cache=True)
     def _split_by_side(cell_of, count, normals, areas, out):
@@ -351,6 +418,16 @@ if AVAILABLE:
 
 
 if AVAILABLE:
+
+    @njit(parallel=True, cache=True)
+    def _interleaved_bits(grid, bits, out):
+        # each row's three coordinates' low ``bits`` bits interleaved, x lowest
+        for i in prange(grid.shape[0]):
+            code = np.uint64(0)
+            for bit in range(bits):
+                for axis in range(3):
+                    code |= ((grid[i, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
+            out[i] = code
 
     @njit(parallel=True, cache=True)
     def _empty_radii(planar, half_square, directions, out):
@@ -532,26 +609,60 @@ def cluster_totals(
     return mass, point_sums, normal_sums
 
 
-def lattice_pieces(corners: np.ndarray, faces: np.ndarray, divisions: np.ndarray) -> np.ndarray:
-    """Centroids (p, 3) of the k^2 equal sub-triangles of ``faces`` (k = ``divisions``), face
-    by face in the given order; ``corners`` (n_f, 3, 3)."""
+def face_shape(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n_f,) longest edge and (n_f,) height over it of each triangle of ``corners``
+    (n_f, 3, 3), in one pass: the values of the numpy norms and cross product."""
+    longest = np.empty(len(corners))
+    height = np.empty(len(corners))
+    with _threads_for(len(corners) * 8):
+        _face_shape(np.ascontiguousarray(corners, dtype=np.float64), np.finfo(float).tiny, longest, height)
+    return longest, height
+
+
+def lattice_pieces(
+    corners: np.ndarray, faces: np.ndarray, divisions: np.ndarray, face_areas: np.ndarray, room: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The k^2 equal sub-triangles of ``faces`` (k = ``divisions``), face by face in the
+    given order: their centroids (p, 3), areas (p,) and faces (p,); ``corners`` (n_f, 3, 3),
+    ``face_areas`` (n_f,). The arrays have ``room`` rows more at the end, left unset, for
+    the caller's other pieces."""
     counts = divisions.astype(np.int64) ** 2
     offsets = np.cumsum(counts) - counts
-    out = np.empty((int(counts.sum()), 3))
-    with _threads_for(int(counts.sum()) * 4):
+    total = int(counts.sum())
+    out = np.empty((total + room, 3))
+    out_areas = np.empty(total + room)
+    out_parents = np.empty(total + room, dtype=np.int64)
+    with _threads_for(total * 4):
         _lattice_pieces(
             np.ascontiguousarray(corners, dtype=np.float64),
             np.ascontiguousarray(faces, dtype=np.int64),
             np.ascontiguousarray(divisions, dtype=np.int64),
+            np.ascontiguousarray(face_areas, dtype=np.float64),
             offsets,
             out,
+            out_areas,
+            out_parents,
         )
+    return out, out_areas, out_parents
+
+
+# A bitmap of all cells of a grid (two bits per cell: its own and a 64-bit count per 64
+# cells) numbers the occupied ones while the grid has at most this many cells per point
+# (16 bytes a point); beyond, a sort.
+_DENSE_CELLS_PER_POINT = 64
+
+
+def pair_order(first: np.ndarray, second: np.ndarray, size: int) -> np.ndarray:
+    """(p,) int64: the stable order of the integer pairs (first, second), both in [0, size):
+    ``np.argsort(first * size + second, kind="stable")``, by two counting sorts."""
+    out = np.empty(len(first), dtype=np.int64)
+    _pair_order(
+        np.ascontiguousarray(first, dtype=np.int64),
+        np.ascontiguousarray(second, dtype=np.int64),
+        int(size),
+        out,
+    )
     return out
-
-
-# The table of all cells of a grid is used to number the occupied ones while it has at most
-# this many cells per point; beyond, a sort.
-_DENSE_CELLS_PER_POINT = 8
 
 
 def grid_clusters(local: np.ndarray, normals: np.ndarray, areas: np.ndarray, cell: float) -> np.ndarray:
@@ -577,6 +688,15 @@ def grid_clusters(local: np.ndarray, normals: np.ndarray, areas: np.ndarray, cel
         np.ascontiguousarray(areas, dtype=np.float64),
         out,
     )
+    return out
+
+
+def interleaved_bits(grid: np.ndarray, bits: int) -> np.ndarray:
+    """(p,) uint64 Morton codes of (p, 3) uint64 grid coordinates: bit b of axis a of each
+    row goes to bit 3 b + a, for b below ``bits``."""
+    out = np.empty(len(grid), dtype=np.uint64)
+    with _threads_for(len(grid) * bits):
+        _interleaved_bits(np.ascontiguousarray(grid, dtype=np.uint64), int(bits), out)
     return out
 
 

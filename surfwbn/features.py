@@ -33,6 +33,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from . import _kernels
 from .surface import Surface
 
 __all__ = ["FeatureLines", "LineProjection", "sharp_lines", "branch_counts", "project_onto_lines"]
@@ -160,9 +161,16 @@ def _edge_faces(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # the interior edges of a face list (vertex pairs, smaller index first) and the two
     # faces at each; edges with one face (boundary) or more than two (non-manifold) are
     # left out
-    edges = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1).astype(np.int64)
-    key = edges[:, 0] * (int(faces.max()) + 1) + edges[:, 1]
-    order = np.argsort(key, kind="stable")
+    # edge 3 f + j runs from corner j of face f to corner j + 1
+    start = faces.ravel().astype(np.int64)
+    end = np.roll(faces, -1, axis=1).ravel().astype(np.int64)
+    edges = np.stack([np.minimum(start, end), np.maximum(start, end)], axis=1)
+    size = int(faces.max()) + 1
+    key = edges[:, 0] * size + edges[:, 1]
+    if _kernels.AVAILABLE:  # the same stable order, by counting sorts
+        order = _kernels.pair_order(edges[:, 0], edges[:, 1], size)
+    else:
+        order = np.argsort(key, kind="stable")
     key = key[order]
     starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
     counts = np.diff(np.r_[starts, len(key)])
@@ -327,7 +335,7 @@ def _flat_sides(surface: Surface, edges: np.ndarray, faces: np.ndarray, spacing:
     # spacings of the edge's midpoint is within _SIDE_ANGLE of one of the two faces'
     # normals (a crease between two smooth sides, not a fold of a thin coarse part)
     normals = surface.face_normals
-    centroids = surface.vertices[surface.faces].mean(axis=1)
+    centroids = surface.corners.mean(axis=1)
     midpoints = surface.vertices[edges].mean(axis=1)
     near = cKDTree(midpoints).sparse_distance_matrix(
         cKDTree(centroids), _SIDE_REACH * spacing, output_type="ndarray"

@@ -114,9 +114,8 @@ def build_projector(surface: Surface, refined: RefinedSurface, *, candidates: in
     candidates : int
         Pieces examined per query point (more is slower and safer near sharp folds).
     """
-    triangles = surface.vertices[surface.faces]
     return SurfaceProjector(
-        triangles=triangles,
+        triangles=surface.corners,
         tree=cKDTree(refined.centroids),
         piece_face=refined.parent_face,
         candidates=int(min(candidates, len(refined.areas))),

@@ -416,7 +416,7 @@ def surface_quadrature(
     piece_normals = surface.face_normals[refined.parent_face]
     # the pieces' frame is their faces' (same centroid, same axes to rounding), from the
     # faces rather than their many pieces
-    frame = principal_frame(surface.vertices[surface.faces].mean(axis=1), surface.face_areas)
+    frame = principal_frame(surface.corners.mean(axis=1), surface.face_areas)
     points, mass, normals = _cluster_pieces(
         refined.centroids,
         refined.areas,

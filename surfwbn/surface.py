@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -70,19 +71,50 @@ class Surface:
         The sampler works on the mesh moved by ``-centre`` (see :func:`centred`): a mesh
         far from the origin keeps the digits its own size needs.
         """
-        used = self.vertices[self.faces]
-        return 0.5 * (used.min(axis=(0, 1)) + used.max(axis=(0, 1)))
+        low, high = self._used_bounds
+        return 0.5 * (low + high)
 
     @property
     def extent(self) -> float:
         """The diagonal of the faces' bounding box: the mesh's own length scale."""
-        used = self.vertices[self.faces]
-        return float(np.linalg.norm(used.max(axis=(0, 1)) - used.min(axis=(0, 1))))
+        low, high = self._used_bounds
+        return float(np.linalg.norm(high - low))
+
+    @property
+    def _used_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        # (3,) lowest and highest coordinates of the vertices the faces use (min and max
+        # are exact: the same as over the faces' corners, without gathering them)
+        used = np.zeros(len(self.vertices), dtype=bool)
+        used[self.faces.ravel()] = True
+        vertices = self.vertices[used]
+        return vertices.min(axis=0), vertices.max(axis=0)
 
     @property
     def planar_square(self) -> bool:
         """Whether this is the unit square of :func:`unit_square`."""
         return self.planar_extent == (1.0, 1.0)
+
+    @cached_property
+    def corners(self) -> np.ndarray:
+        """(n_f, 3, 3) float array: the corners of each face, not to be written to.
+
+        Gathered once and shared by the refinements, the projector and the quadrature's
+        frame, which all start from it (it stays writeable: the compiled kernels take it
+        as it is, without a read-only variant of each).
+        """
+        return self.vertices[self.faces]
+
+    @cached_property
+    def _edge_shape(self) -> tuple[np.ndarray, np.ndarray]:
+        # (n_f,) longest edge and height over it of each face: what a refinement plan
+        # needs of every face, whatever its edge bound
+        if _kernels.AVAILABLE:
+            return _kernels.face_shape(self.corners)
+        edges = self.corners - np.roll(self.corners, 1, axis=1)  # edge i ends at corner i
+        longest = np.linalg.norm(edges, axis=2).max(axis=1)
+        double_area = np.linalg.norm(np.cross(edges[:, 1], edges[:, 2]), axis=1)
+        height = double_area / np.maximum(longest, np.finfo(float).tiny)
+        return longest, height
 
 
 def _triangle_cross(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -306,20 +338,19 @@ class _Plan:
         return int((lattice.astype(np.float64) ** 2).sum() + (2 * self.steps - 1).sum())
 
 
-def _plan(corners: np.ndarray, max_edge: float) -> _Plan:
+def _plan(surface: Surface, max_edge: float) -> _Plan:
     # lattice divisions from the longest edge; needles cut into strips along it
-    edges = corners - np.roll(corners, 1, axis=1)  # edge i ends at corner i
-    lengths = np.linalg.norm(edges, axis=2)
-    longest = lengths.max(axis=1)
+    longest, height = surface._edge_shape
     divisions = np.maximum(np.ceil(longest / max_edge - 1e-9), 1).astype(np.int64)
-    double_area = np.linalg.norm(np.cross(edges[:, 1], edges[:, 2]), axis=1)
-    height = double_area / np.maximum(longest, np.finfo(float).tiny)
     strip = (height <= _STRIP_HEIGHT * max_edge) & (divisions >= _STRIP_DIVISIONS)
     faces = np.flatnonzero(strip)
+    corners = surface.corners[faces]
+    lengths = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2)
     # the longest edge runs from corner e-1 to corner e; the apex is corner e+1; the foot
     # of the height splits the face into two right triangles, each a tip, the foot and the apex
-    e = lengths[faces].argmax(axis=1)
-    start, end, apex = (corners[faces, (e + shift) % 3] for shift in (-1, 0, 1))
+    e = lengths.argmax(axis=1)
+    rows = np.arange(len(faces))
+    start, end, apex = (corners[rows, (e + shift) % 3] for shift in (-1, 0, 1))
     base = end - start
     t = np.clip(np.einsum("ij,ij->i", apex - start, base) / np.einsum("ij,ij->i", base, base), 0, 1)
     foot = start + t[:, None] * base
@@ -349,7 +380,7 @@ def piece_count(surface: Surface, max_edge: float) -> int:
     >>> piece_count(unit_square(), 0.25)
     72
     """
-    return _plan(surface.vertices[surface.faces], max_edge).count
+    return _plan(surface, max_edge).count
 
 
 def _strip_pieces(plan: _Plan, areas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -394,16 +425,26 @@ def refine(surface: Surface, max_edge: float) -> RefinedSurface:
     >>> len(r.areas), round(float(r.areas.sum()), 12)
     (72, 1.0)
     """
-    corners = surface.vertices[surface.faces]
-    plan = _plan(corners, max_edge)
+    plan = _plan(surface, max_edge)
     lattice = np.flatnonzero(~plan.strip)
-    centroids, areas, parents = _lattice(surface, corners, lattice, plan.divisions)
     strips = np.flatnonzero(plan.strip)
+    if _kernels.AVAILABLE:
+        # the same pieces in the same order (faces grouped by k), in one compiled pass
+        # that leaves room for the strips' pieces
+        order = lattice[_stable_order(plan.divisions[lattice])]
+        room = int((2 * plan.steps - 1).sum())
+        centroids, areas, parents = _kernels.lattice_pieces(
+            surface.corners, order, plan.divisions[order], surface.face_areas, room
+        )
+        if room:
+            start = len(areas) - room
+            centroids[start:], areas[start:], parents[start:] = _strip_parts(surface, plan, strips)
+        return RefinedSurface(centroids=centroids, areas=areas, parent_face=parents, max_edge=float(max_edge))
+    centroids, areas, parents = _lattice(surface, surface.corners, lattice, plan.divisions)
     if len(strips):
-        strip_centroids, strip_areas = _strip_pieces(plan, np.concatenate([surface.face_areas[strips]] * 2))
-        centroids.append(strip_centroids)
-        areas.append(strip_areas)
-        parents.append(np.repeat(np.concatenate([strips, strips]), 2 * plan.steps - 1))
+        strip_parts = _strip_parts(surface, plan, strips)
+        for parts, strip_part in zip((centroids, areas, parents), strip_parts, strict=True):
+            parts.append(strip_part)
     return RefinedSurface(
         centroids=np.concatenate(centroids),
         areas=np.concatenate(areas),
@@ -412,19 +453,27 @@ def refine(surface: Surface, max_edge: float) -> RefinedSurface:
     )
 
 
+def _strip_parts(
+    surface: Surface, plan: _Plan, strips: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    # the centroids, areas and faces of the pieces of the strip faces ``strips``
+    centroids, areas = _strip_pieces(plan, np.concatenate([surface.face_areas[strips]] * 2))
+    return centroids, areas, np.repeat(np.concatenate([strips, strips]), 2 * plan.steps - 1)
+
+
+def _stable_order(divisions: np.ndarray) -> np.ndarray:
+    # the stable argsort of the divisions; as int16 where they fit, which numpy sorts by
+    # radix, several times faster than int64 and the same order (a stable sort has one)
+    if len(divisions) and divisions.max() < np.iinfo(np.int16).max:
+        divisions = divisions.astype(np.int16)
+    return np.argsort(divisions, kind="stable")
+
+
 def _lattice(
     surface: Surface, corners: np.ndarray, lattice: np.ndarray, divisions: np.ndarray
 ) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
-    # the k^2 equal sub-triangles of the faces ``lattice``, grouped by k
-    if _kernels.AVAILABLE:
-        # the same pieces in the same order (faces grouped by k), in one compiled pass
-        order = lattice[np.argsort(divisions[lattice], kind="stable")]
-        k = divisions[order]
-        return (
-            [_kernels.lattice_pieces(corners, order, k)],
-            [np.repeat(surface.face_areas[order] / k**2, k**2)],
-            [np.repeat(order, k**2)],
-        )
+    # the k^2 equal sub-triangles of the faces ``lattice``, grouped by k (numpy; the
+    # compiled pass of refine lays the same)
     edge1 = corners[:, 1] - corners[:, 0]
     edge2 = corners[:, 2] - corners[:, 0]
     centroids, areas, parents = [np.empty((0, 3))], [np.empty(0)], [np.empty(0, dtype=np.int64)]

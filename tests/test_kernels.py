@@ -188,3 +188,92 @@ def test_cell_extents_match_the_numpy_code(numpy_only, monkeypatch):
     reference = numpy_only(_empty_radii, planar, half_square, directions)
     np.testing.assert_allclose(compiled, reference, rtol=1e-12)
     assert np.isinf(compiled[0]).any() and np.isfinite(compiled[1:]).all()
+
+
+def _needles_and_spot(spot):
+    # the spot mesh and, beside it, fans of needle faces (long and thin: refined in strips)
+    from surfwbn.surface import make_surface
+
+    rng = np.random.default_rng(4)
+    tips = rng.normal(size=(40, 3))
+    along = rng.normal(size=(40, 3))
+    across = 1e-3 * rng.normal(size=(40, 3))
+    needles = np.concatenate([tips, tips + along, tips + 0.5 * along + across])
+    vertices = np.concatenate([spot.vertices, needles + 3.0])
+    start = len(spot.vertices)
+    fan = start + np.arange(40)
+    faces = np.concatenate([spot.faces, np.stack([fan, fan + 40, fan + 80], axis=1)])
+
+    def fresh():
+        # a new surface each time: its cached face geometry is computed by the code under test
+        return make_surface(vertices, faces)
+
+    return fresh
+
+
+def test_refinement_with_strips_matches_the_numpy_code(spot, numpy_only):
+    fresh = _needles_and_spot(spot)
+    for edge in (0.02, 0.1):
+        compiled, reference = refine(fresh(), edge), numpy_only(refine, fresh(), edge)
+        np.testing.assert_array_equal(compiled.centroids, reference.centroids)
+        np.testing.assert_array_equal(compiled.areas, reference.areas)
+        np.testing.assert_array_equal(compiled.parent_face, reference.parent_face)
+        surface = fresh()
+        assert len(np.unique(compiled.parent_face)) == len(surface.faces)
+        assert compiled.areas.sum() == pytest.approx(surface.area, rel=1e-12)
+
+
+def test_face_shapes_match_the_numpy_code(spot, numpy_only):
+    fresh = _needles_and_spot(spot)
+    compiled, reference = fresh()._edge_shape, numpy_only(lambda: fresh()._edge_shape)
+    for got, expected in zip(compiled, reference, strict=True):
+        np.testing.assert_array_equal(got, expected)
+    # the longest edge and the height over it span twice the area
+    longest, height = compiled
+    np.testing.assert_allclose(longest * height, 2 * fresh().face_areas, rtol=1e-9)
+
+
+def test_morton_codes_match_the_numpy_code(numpy_only):
+    from surfwbn.sampler.start import _morton_codes
+
+    points = np.random.default_rng(5).normal(size=(5000, 3))
+    points[:10] = points[10]  # repeated points share a code
+    compiled, reference = _morton_codes(points), numpy_only(_morton_codes, points)
+    np.testing.assert_array_equal(compiled, reference)
+    assert compiled.dtype == np.uint64 and len(np.unique(compiled[:11])) == 1
+
+
+@pytest.mark.parametrize("size", [1, 63, 64, 65, 1000, 100_000])
+def test_dense_ranks_number_the_distinct_keys_in_order(size):
+    keys = np.random.default_rng(size).integers(0, size, 3000)
+    keys[0] = size - 1  # the last possible key
+    ranks = np.empty(len(keys), dtype=np.int64)
+    count = _kernels._dense_ranks(keys, size, ranks)
+    distinct, inverse = np.unique(keys, return_inverse=True)
+    assert count == len(distinct)
+    np.testing.assert_array_equal(ranks, inverse.ravel())
+
+
+def test_pair_order_is_the_stable_order_of_the_pairs():
+    rng = np.random.default_rng(6)
+    first, second = rng.integers(0, 50, 4000), rng.integers(0, 50, 4000)
+    expected = np.argsort(first * 50 + second, kind="stable")
+    np.testing.assert_array_equal(_kernels.pair_order(first, second, 50), expected)
+    assert len(_kernels.pair_order(first[:0], second[:0], 50)) == 0
+
+
+def test_edge_faces_match_the_numpy_code(spot, numpy_only):
+    from surfwbn.features import _edge_faces
+    from surfwbn.surface import make_surface
+
+    compiled, reference = _edge_faces(spot.faces), numpy_only(_edge_faces, spot.faces)
+    for got, expected in zip(compiled, reference, strict=True):
+        np.testing.assert_array_equal(got, expected)
+    box = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
+    quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
+    faces = np.array([[q[0], q[1], q[2]] for q in quads] + [[q[0], q[2], q[3]] for q in quads])
+    edges, faces_at = _edge_faces(make_surface(box, faces).faces)
+    # a closed cube of 12 triangles: 18 edges, each of two faces that both hold it
+    assert len(edges) == 18 and len(np.unique(edges, axis=0)) == 18
+    for (a, b), pair in zip(edges, faces_at, strict=True):
+        assert all({a, b} <= set(faces[f]) for f in pair) and pair[0] != pair[1]

@@ -113,3 +113,13 @@ def test_piece_count_is_the_refinement_size():
         pieces = refine(surface, edge)
         assert piece_count(surface, edge) == len(pieces.areas)
         np.testing.assert_allclose(np.bincount(pieces.parent_face, weights=pieces.areas), surface.face_areas)
+
+
+def test_centre_extent_and_corners_follow_the_faces_only():
+    # vertex 3 is used by no face: the bounds are the triangle's
+    vertices = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0], [9.0, 9.0, 9.0]])
+    surface = make_surface(vertices, [[0, 1, 2]])
+    np.testing.assert_array_equal(surface.centre, [1.0, 0.5, 0.0])
+    assert surface.extent == pytest.approx(np.sqrt(5.0))
+    np.testing.assert_array_equal(surface.corners, vertices[[[0, 1, 2]]])
+    assert surface.corners is surface.corners  # gathered once

@@ -34,3 +34,23 @@ def test_the_table_does_not_depend_on_the_threads(monkeypatch):
         assert np.array_equal(table.indptr, tables[0].indptr)
         assert np.array_equal(table.indices, tables[0].indices)
     assert len(quad_trees(quad, 3)) == 3 and len(quad_trees(quad[:100])) == 1
+
+
+def test_one_blas_thread_gives_the_same_products():
+    from threadpoolctl import threadpool_info
+
+    from surfwbn._threads import one_blas_thread
+
+    def blas_threads():
+        return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+
+    rng = np.random.default_rng(1)
+    points, axes = rng.normal(size=(300_000, 3)), np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    weights = rng.random(len(points))
+    before = blas_threads()
+    products = [points @ axes.T, (points * weights[:, None]).T @ points]
+    with one_blas_thread():
+        assert blas_threads() and set(blas_threads()) == {1}
+        np.testing.assert_array_equal(points @ axes.T, products[0])
+        np.testing.assert_array_equal((points * weights[:, None]).T @ points, products[1])
+    assert blas_threads() == before

@@ -10,6 +10,7 @@ import numpy as np
 
 from .._geometry import hex_spacing
 from .._progress import stage
+from .._threads import one_blas_thread
 from ..classes import ClassSpec, Measure, PointMeasures, build_measures, class_spec
 from ..cost import QuadTrees, quad_trees
 from ..density import DensityLike, density_masses
@@ -65,6 +66,19 @@ def prepare(
         has points, a point cloud has fewer than 4 N points, or closest-point projection
         or geodesic costs are asked for a point cloud.
     """
+    # the set-up's long, thin matrix products run on one BLAS thread (see surfwbn._threads)
+    with one_blas_thread():
+        return _prepare(surface, counts, config, density=density, targets=targets)
+
+
+def _prepare(
+    surface: Surface | PointSurface,
+    counts: int | Sequence[int] | ClassSpec,
+    config: SamplerConfig | None,
+    *,
+    density: DensityLike | Sequence[DensityLike],
+    targets: PointMeasures | None,
+) -> SamplingProblem:
     config = config_for(surface, config)
     spec = counts if isinstance(counts, ClassSpec) else class_spec(counts)
     n = sum(spec.counts)

@@ -12,7 +12,9 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .. import _kernels
 from .._geometry import hex_spacing
+from .._threads import one_blas_thread
 from .._validate import random_generator
 from ..features import project_onto_lines
 from ..quadrature import lloyd_steps, voronoi_centroids
@@ -27,6 +29,8 @@ def _morton_codes(points: np.ndarray, bits: int = 21) -> np.ndarray:
     low, high = points.min(axis=0), points.max(axis=0)
     scaled = (points - low) / np.maximum(high - low, np.finfo(float).tiny)
     grid = np.minimum((scaled * (1 << bits)).astype(np.uint64), np.uint64((1 << bits) - 1))
+    if _kernels.AVAILABLE:
+        return _kernels.interleaved_bits(grid, bits)
     code = np.zeros(len(points), dtype=np.uint64)
     for bit in range(bits):
         for axis in range(3):
@@ -118,6 +122,11 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = 0) -> SamplerState:
     -------
     SamplerState
     """
+    with one_blas_thread():  # long, thin matrix products (see surfwbn._threads)
+        return _initial_state(problem, seed)
+
+
+def _initial_state(problem: SamplingProblem, seed: SeedLike) -> SamplerState:
     rng = random_generator(seed)
     quadrature = problem.quadrature
     class_masses = [quadrature_masses_of(problem, c) for c in range(problem.spec.n_classes)]
