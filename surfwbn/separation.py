@@ -301,6 +301,10 @@ def separate(
         moved[shift] = True
         steps += 1
         drift = float(np.sqrt(np.max(np.einsum("ij,ij->i", points - start, points - start))))
+        if drift > radii.max():
+            # a fresh tree once some point has moved a radius: the search's reach stays
+            # short (the pairs found are the same, only fewer candidates)
+            tree, start, drift = cKDTree(points), points.copy(), 0.0
         near = _pairs_near(points, shift, tree, 2 * radii.max() + drift)
         pairs, deficit = _too_close(points, radii, near, margin, fixed, apart, normals)
     return Separation(
