@@ -95,6 +95,17 @@ def _fraction(value: float, name: str, upper: float = 1.0) -> float:
 _DENSITIES = ("step", "subsample", "gradient")
 
 
+def _face_geometry(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    # each face's corners (n_f, 3, 3), twice its area (n_f,) and unit normal (n_f, 3); a
+    # mesh of zero area is refused
+    corners = vertices[faces]
+    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    double_area = np.linalg.norm(cross, axis=1)
+    if double_area.sum() <= 0:
+        raise ValueError("the mesh has zero area")
+    return corners, double_area, cross / np.maximum(double_area, np.finfo(float).tiny)[:, None]
+
+
 def _density_axis(corners: np.ndarray, double_area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # each face's position along the mesh's longest principal axis through its area centroid
     # (the axis pointing to its largest component's positive side), and the axis
@@ -212,12 +223,7 @@ def make_scan(
         raise ValueError(f"holes must be a non-negative integer, got {holes!r}")
     if density not in _DENSITIES:
         raise ValueError(f"density must be one of {', '.join(_DENSITIES)}, got {density!r}")
-    corners = vertices[faces]
-    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    double_area = np.linalg.norm(cross, axis=1)
-    if double_area.sum() <= 0:
-        raise ValueError("the mesh has zero area")
-    face_normals = cross / np.maximum(double_area, np.finfo(float).tiny)[:, None]
+    corners, double_area, face_normals = _face_geometry(vertices, faces)
     low, high = vertices.min(axis=0), vertices.max(axis=0)
     diagonal = float(np.linalg.norm(high - low))
     face_weight, keep_sparse = _face_weights(corners, double_area, density_ratio, density)
@@ -397,12 +403,7 @@ def make_range_scan(
         raise ValueError(f"max_angle must lie in (0, 90] degrees, got {max_angle!r}")
     misregistration = _fraction(misregistration, "misregistration")
     noise = _fraction(noise, "noise")
-    corners = vertices[faces]
-    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    double_area = np.linalg.norm(cross, axis=1)
-    if double_area.sum() <= 0:
-        raise ValueError("the mesh has zero area")
-    face_normals = cross / np.maximum(double_area, np.finfo(float).tiny)[:, None]
+    corners, double_area, face_normals = _face_geometry(vertices, faces)
     diagonal = float(np.linalg.norm(np.ptp(vertices, axis=0)))
     centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
     all_points, all_normals, all_faces = [], [], []

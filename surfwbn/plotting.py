@@ -338,10 +338,17 @@ def render_samples_png(
 def _band_pixels(n_entries: int, title: str, width: int, height: int) -> int:
     # the strip above the picture for the title and the legend: one line per five classes
     rows = max(1, -(-n_entries // _LEGEND_COLUMNS)) if n_entries else (1 if title else 0)
-    return int(round(min(0.3 * height, rows * 0.045 * height + 0.02 * height))) if rows else 0
+    if not rows:
+        return 0
+    return int(round(min(_BAND_MAX * height, rows * _BAND_ROW * height + _BAND_MARGIN * height)))
 
 
 _LEGEND_COLUMNS = 5
+# the title and legend strip, as shares of the picture's height: a line of text, the margin
+# below the lines, and the most of the picture the strip may take
+_BAND_ROW = 0.045
+_BAND_MARGIN = 0.02
+_BAND_MAX = 0.3
 
 
 def _write_figure(path, draw: Callable, entries, title: str, size, *, band: int = 0, square: bool = False):
@@ -414,6 +421,11 @@ def _planar_drawing(points: np.ndarray, classes: np.ndarray | None, radii: np.nd
     return draw
 
 
+# the brightness of a face turned edge-on to the light in the matplotlib drawing (faces
+# facing it are at 1), so that no part of the surface goes black
+_AMBIENT = 0.35
+
+
 def _painter_drawing(scene: _Scene, camera: Camera, aspect: float) -> Callable:
     """The matplotlib fallback: an orthographic drawing, far to near (the painter's algorithm).
 
@@ -430,7 +442,7 @@ def _painter_drawing(scene: _Scene, camera: Camera, aspect: float) -> Callable:
         corners = scene.vertices[scene.faces]  # (n_f, 3, 3)
         normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
-        shade = 0.35 + 0.65 * np.abs(normals @ light)
+        shade = _AMBIENT + (1 - _AMBIENT) * np.abs(normals @ light)
         polygons.append(np.stack([corners @ camera.right, corners @ camera.up], axis=-1))
         depths.append(corners.mean(axis=1) @ camera.direction)
         colours.append(shade[:, None] * np.asarray(SURFACE_COLOUR))

@@ -80,7 +80,7 @@ class Surface:
         low, high = self._used_bounds
         return float(np.linalg.norm(high - low))
 
-    @property
+    @cached_property
     def _used_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         # (3,) lowest and highest coordinates of the vertices the faces use (min and max
         # are exact: the same as over the faces' corners, without gathering them)

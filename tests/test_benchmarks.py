@@ -10,16 +10,20 @@ from .conftest import shared_mesh
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
-@pytest.fixture(scope="module")
-def run_all():
-    # loaded as ``python benchmarks/run_all.py`` runs it: its own folder leads the import
-    # path, for its sibling _common
+def _load_script(name: str):
+    # benchmarks/<name>.py loaded as its command line runs it: its own folder leads the
+    # import path, for its sibling _common
     with pytest.MonkeyPatch.context() as patch:
         patch.syspath_prepend(str(BENCHMARKS))
-        spec = importlib.util.spec_from_file_location("run_all", BENCHMARKS / "run_all.py")
+        spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
     return module
+
+
+@pytest.fixture(scope="module")
+def run_all():
+    return _load_script("run_all")
 
 
 def _surfwbn_quick_cases(run_all, bunny):
@@ -53,13 +57,7 @@ def test_quick_quality_is_the_same_on_every_run(run_all):
 
 @pytest.fixture(scope="module")
 def corpus_script():
-    # benchmarks/corpus.py, loaded as its command line runs it (its folder on the path)
-    with pytest.MonkeyPatch.context() as patch:
-        patch.syspath_prepend(str(BENCHMARKS))
-        spec = importlib.util.spec_from_file_location("corpus", BENCHMARKS / "corpus.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    return module
+    return _load_script("corpus")
 
 
 def test_quick_corpus_table_puts_the_worst_mesh_first(corpus_script, tmp_path):

@@ -216,6 +216,24 @@ def add_view_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def samples_picture(png, name: str, points, normals, classes, surface, *, square: bool, view: str) -> None:
+    """Write the ``--png`` picture of samples on their surface (a rendering stage), as
+    ``sample`` and ``analyze`` draw them: coloured by class, titled ``<name>: <n> samples``."""
+    from .._progress import stage
+    from ..plotting import render_samples_png, surface_geometry
+
+    stage("rendering")(render_samples_png)(
+        png,
+        points,
+        normals,
+        classes=classes,
+        planar=square,
+        title=f"{name}: {len(points)} samples",
+        view=view,
+        **surface_geometry(surface),
+    )
+
+
 def check_png(path):
     """Check a ``--png`` path's extension before any work; its folder is checked with the
     command's other outputs (:func:`surfwbn._atomic.outputs`)."""

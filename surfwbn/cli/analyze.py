@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .._progress import stage
-from ._common import add_view_option, check_png
+from ._common import add_view_option, check_png, samples_picture
 
 __all__ = ["add_parser", "run"]
 
@@ -113,22 +113,6 @@ def _sets(points, classes):
     return out + [("union", points)]
 
 
-def _picture(png: Path, path: Path, samples, points, classes, surface, square: bool, view: str) -> None:
-    # the samples of one file on their surface, as `surfwbn sample --png` draws them
-    from ..plotting import render_samples_png, surface_geometry
-
-    stage("rendering")(render_samples_png)(
-        png,
-        points,
-        samples.normals,
-        classes=classes,
-        planar=square,
-        title=f"{path.name}: {len(points)} samples",
-        view=view,
-        **surface_geometry(surface),
-    )
-
-
 def _cell(value) -> str:
     return "-" if value is None else f"{value:.3f}"
 
@@ -203,7 +187,10 @@ def _analyze(args: argparse.Namespace, pictures: list[Path]) -> int:  # noqa: C9
             sets.append(analyze(subset, domain, name=name, density=density, window=args.window))
         results.append((path, source, sets))
         if pictures:
-            _picture(pictures[len(results) - 1], path, samples, points, classes, surface, square, args.view)
+            png = pictures[len(results) - 1]
+            samples_picture(
+                png, path.name, points, samples.normals, classes, surface, square=square, view=args.view
+            )
 
     header = [
         "file",

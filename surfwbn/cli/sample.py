@@ -18,6 +18,7 @@ from ._common import (
     floats,
     note_compile,
     ratio,
+    samples_picture,
 )
 
 __all__ = ["add_parser", "run"]
@@ -222,17 +223,15 @@ def run(args: argparse.Namespace) -> int:
             output, result.points, result.normals, result.face_index, classes=classes, settings=settings
         )
         if args.png is not None:
-            from ..plotting import render_samples_png, surface_geometry
-
-            stage("rendering")(render_samples_png)(
+            samples_picture(
                 args.png,
+                Path(source).name,
                 result.points,
                 result.normals,
-                classes=classes,
-                planar=args.square,
-                title=f"{Path(source).name}: {result.n} samples",
+                classes,
+                surface,
+                square=args.square,
                 view=args.view,
-                **surface_geometry(surface),
             )
     if not args.quiet:
         status = "converged" if result.converged else "iteration cap"
