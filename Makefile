@@ -18,8 +18,8 @@ $(VENV)/.installed: pyproject.toml
 		$(PYTHON) -c "import ensurepip" 2>/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends python3-venv >/dev/null; \
 	fi
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[all,test]'
+	$(BIN)/python -m pip install -q --no-cache-dir --upgrade pip
+	$(BIN)/python -m pip install -q --no-cache-dir -e '.[all,test]'
 	@echo "compiling surfwbn's kernels once (cached on disk), about 10 s"
 	$(BIN)/python -c "import surfwbn._kernels as k; k.warm_up()"
 	touch $@
@@ -30,7 +30,9 @@ demo: setup
 	mkdir -p out
 	$(BIN)/surfwbn sample -n 5000 -o out/spot_samples.ply --png out/spot_samples.png
 
+# the versions this run resolved head the log, so that a failure can be traced to them
 test: setup
+	@echo "packages in $(VENV):"; $(BIN)/python -m pip freeze --exclude-editable | sed 's/^/  /'
 	$(BIN)/python -m pytest
 
 test-slow: setup
@@ -38,7 +40,7 @@ test-slow: setup
 
 # the peers of the benchmarks (point-cloud-utils, MeshLab) come with the `bench` extra
 $(VENV)/.bench-installed: $(VENV)/.installed
-	$(BIN)/python -m pip install -q -e '.[bench]'
+	$(BIN)/python -m pip install -q --no-cache-dir -e '.[bench]'
 	touch $@
 
 bench: $(VENV)/.bench-installed
@@ -48,7 +50,7 @@ bench: $(VENV)/.bench-installed
 # on a broken link or a docstring the reference cannot read.
 .PHONY: docs
 $(VENV)/.docs-installed: $(VENV)/.installed
-	$(BIN)/python -m pip install -q -e '.[docs]'
+	$(BIN)/python -m pip install -q --no-cache-dir -e '.[docs]'
 	touch $@
 
 docs: $(VENV)/.docs-installed
