@@ -98,7 +98,7 @@ def main() -> None:
 
     import surfwbn
     from surfwbn.analysis import dart_throwing, hex_lattice, hex_spacing, jittered_grid, random_square
-    from surfwbn.surface import unit_square
+    from surfwbn.mesh.surface import unit_square
 
     bunny = _common.find_mesh(args.meshes, "stanford-bunny.obj")
     timings = []

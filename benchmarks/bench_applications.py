@@ -125,7 +125,7 @@ def _delta_avg(points: np.ndarray, area: float) -> float:
 def place_rows(seed: int = 0) -> list[dict]:
     from surfwbn.apps.placement import overlap_ratios, place_objects
     from surfwbn.io import bundled_mesh_path, load_surface
-    from surfwbn.surface import unit_square
+    from surfwbn.mesh.surface import unit_square
 
     rows = []
     for name, surface, counts in (

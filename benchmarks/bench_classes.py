@@ -38,7 +38,6 @@ def _run(case: dict) -> dict:
 
     planar = case["mesh"] is None
     surface = surfwbn.unit_square() if planar else load_surface(case["mesh"])
-    from surfwbn.classes import class_spec
     from surfwbn.sampler import (
         SamplerConfig,
         finish_run,
@@ -47,6 +46,7 @@ def _run(case: dict) -> dict:
         result_from_state,
         step,
     )
+    from surfwbn.transport.classes import class_spec
 
     config = SamplerConfig(
         quad_ratio=case.get("quad_ratio", 1 / 8), **({"eps": case["eps"]} if "eps" in case else {})
@@ -75,7 +75,7 @@ def _run(case: dict) -> dict:
     row["union"] = _stats(result.points, surface.area, planar)
     if case.get("conflicts"):
         from surfwbn.analysis import conflicts_ratio, plan_conflicts_ratio
-        from surfwbn.quadrature import square_grid_quadrature
+        from surfwbn.transport.quadrature import square_grid_quadrature
 
         dense = square_grid_quadrature(250**2)
         row["conflicts_ratio"] = conflicts_ratio(result.points, result.classes, dense.points, dense.masses)

@@ -35,8 +35,8 @@ import numpy as np
 def _run_case(case: dict) -> dict:
     from surfwbn.analysis import capacity_stats, spacing_stats
     from surfwbn.io import load_surface
+    from surfwbn.mesh.surface import refine
     from surfwbn.sampler import SamplerConfig, finish_run, initial_state, prepare, step
-    from surfwbn.surface import refine
 
     surface = load_surface(case["mesh"])
     config = SamplerConfig(metric=case["metric"])
@@ -103,7 +103,7 @@ def _closest_pairs(case: dict) -> dict:
     import surfwbn
     from surfwbn.analysis import capacity_stats, hex_spacing, spacing_stats
     from surfwbn.io import load_surface
-    from surfwbn.surface import refine
+    from surfwbn.mesh.surface import refine
 
     surface = load_surface(case["mesh"])
     n = case["n"]

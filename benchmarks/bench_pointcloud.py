@@ -42,7 +42,7 @@ def _quality(points: np.ndarray, surface) -> dict:
     from scipy.spatial import cKDTree
 
     from surfwbn.analysis import hex_spacing, spacing_stats
-    from surfwbn.surface import refine
+    from surfwbn.mesh.surface import refine
 
     n = len(points)
     d_hex = hex_spacing(surface.area, n)
@@ -71,8 +71,8 @@ def _sparse_share(cloud, surface) -> float:
     from scipy.spatial import cKDTree
 
     from data_gen.scans import dense_faces
+    from surfwbn.mesh.surface import refine
     from surfwbn.pointcloud import voronoi_pieces
-    from surfwbn.surface import refine
 
     dense = dense_faces(surface.vertices, surface.faces)
     pieces = voronoi_pieces(
@@ -101,9 +101,9 @@ def main() -> int:
     from data_gen.scans import make_scan
     from data_gen.shared import corpus_dir
     from surfwbn.io import bundled_mesh_path, load_surface
+    from surfwbn.mesh.surface import make_surface
     from surfwbn.pointcloud import make_point_surface
     from surfwbn.sampler import sample_surface
-    from surfwbn.surface import make_surface
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--meshes", type=Path, default=_common.shared_meshes_dir())

@@ -107,8 +107,8 @@ def available_peers(asked: list[str] | None = None) -> tuple[list[str], list[str
 def measure(points: np.ndarray, surface) -> dict:
     """Every metric of the module text for samples ``points`` on ``surface``."""
     from surfwbn.analysis import capacity_stats, coverage_radius, same_sheet_stats
-    from surfwbn.projection import build_projector, project
-    from surfwbn.surface import refine
+    from surfwbn.mesh.projection import build_projector, project
+    from surfwbn.mesh.surface import refine
 
     row = quality(points, surface)
     pieces = refine(surface, np.sqrt(surface.area / (150 * len(points))))

@@ -74,7 +74,7 @@ def _peak_rss_mb() -> float:
 
 def _load(mesh: str | None, subdivisions: int = 0):
     from surfwbn.io import load_surface
-    from surfwbn.surface import make_surface, unit_square
+    from surfwbn.mesh.surface import make_surface, unit_square
 
     if mesh is None:
         return unit_square()
@@ -92,7 +92,7 @@ def _load(mesh: str | None, subdivisions: int = 0):
 def quality(points: np.ndarray, surface) -> dict:
     """Spacing statistics and capacity CV of samples on a surface (see the module text)."""
     from surfwbn.analysis import capacity_stats, interior_mask_square, spacing_stats
-    from surfwbn.surface import refine
+    from surfwbn.mesh.surface import refine
 
     mask = interior_mask_square(points) if surface.planar_square else None
     stats = spacing_stats(points, surface.area, mask=mask)
@@ -112,7 +112,7 @@ def _warm_up() -> None:
     import trimesh
 
     import surfwbn
-    from surfwbn.surface import make_surface
+    from surfwbn.mesh.surface import make_surface
 
     surfwbn.sample(surfwbn.unit_square(), 64, seed=0, max_iter=2)
     sphere = trimesh.creation.icosphere(subdivisions=2)
@@ -229,7 +229,7 @@ def run_case(case: dict) -> dict:
 def _stage_seconds() -> Iterator[dict[str, float]]:
     # the seconds of each top-level set-up stage the package reports on its progress
     # logger (projector, quadrature, feature lines, trees, first layout), summed by name
-    from surfwbn._progress import LOGGER
+    from surfwbn.progress import LOGGER
 
     seconds: dict[str, float] = {}
 

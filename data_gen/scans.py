@@ -526,8 +526,8 @@ def noise_level(scan_path: str | Path, mesh_path: str | Path | None = None) -> f
         Comparable to the ``noise`` the scan was made with.
     """
     from surfwbn.io import load_surface
-    from surfwbn.projection import build_projector, project
-    from surfwbn.surface import refine
+    from surfwbn.mesh.projection import build_projector, project
+    from surfwbn.mesh.surface import refine
 
     points, outlier = read_scan(scan_path)
     surface = load_surface(truth_path(scan_path) if mesh_path is None else mesh_path)

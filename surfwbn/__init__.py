@@ -16,10 +16,10 @@ from ._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from .api import image_density, sample
-    from .classes import ClassSpec, class_spec
     from .convert import as_surface
+    from .mesh.surface import Surface, make_surface, planar_rectangle, unit_square
     from .sampler import FAST_CONFIG, SamplerConfig, SampleResult
-    from .surface import Surface, make_surface, planar_rectangle, unit_square
+    from .transport.classes import ClassSpec, class_spec
 
 # The names below import on first use (PEP 562), so that ``import surfwbn`` and the command
 # line's ``--help`` do not load scipy and numba: ``surfwbn.sample`` imports surfwbn.api.
@@ -29,15 +29,15 @@ __getattr__, __dir__ = lazy_exports(
         "sample": ".api",
         "image_density": ".api",
         "as_surface": ".convert",
-        "ClassSpec": ".classes",
-        "class_spec": ".classes",
+        "ClassSpec": ".transport.classes",
+        "class_spec": ".transport.classes",
         "SamplerConfig": ".sampler",
         "FAST_CONFIG": ".sampler",
         "SampleResult": ".sampler",
-        "Surface": ".surface",
-        "make_surface": ".surface",
-        "planar_rectangle": ".surface",
-        "unit_square": ".surface",
+        "Surface": ".mesh.surface",
+        "make_surface": ".mesh.surface",
+        "planar_rectangle": ".mesh.surface",
+        "unit_square": ".mesh.surface",
     },
 )
 

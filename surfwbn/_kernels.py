@@ -759,11 +759,11 @@ def warm_up() -> dict[str, int]:
     """
     if not AVAILABLE:
         return {}
-    from . import cost
     from .api import sample
     from .io import bundled_mesh_path, load_surface
+    from .mesh.surface import unit_square
     from .pointcloud import make_point_surface
-    from .surface import unit_square
+    from .transport import cost
 
     sample(unit_square(), 64, seed=0)
     mesh = load_surface(bundled_mesh_path())

@@ -10,13 +10,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ._progress import IterationBar, stage, stage_lines
 from ._validate import random_generator
-from .classes import ClassSpec, PointMeasures, class_spec
 from .convert import as_surface
-from .density import DensityLike, darkness_density
 from .io import read_image
+from .progress import IterationBar, stage, stage_lines
 from .sampler import QUALITIES, SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
+from .transport.classes import ClassSpec, PointMeasures, class_spec
+from .transport.density import DensityLike, darkness_density
 
 __all__ = ["sample", "image_density"]
 

@@ -37,8 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from .mesh.surface import Surface, make_surface
 from .pointcloud import PointSurface, make_point_surface
-from .surface import Surface, make_surface
 
 __all__ = [
     "as_surface",

@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ._atomic import atomic_write, check_destination
+from .exchange.atomic import atomic_write, check_destination
+from .mesh.surface import Surface, make_surface
 from .pointcloud import PointSurface, make_point_surface
-from .surface import Surface, make_surface
 
 __all__ = [
     "MESH_SUFFIXES",

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._atomic import atomic_write
-from ._views import VIEWS
+from .exchange.atomic import atomic_write
+from .render.views import VIEWS
 
 __all__ = [
     "VIEWS",

@@ -37,7 +37,7 @@ def spot():
 def dense_capacity(result_points: np.ndarray, surface, per_sample: int = 150):
     """Capacity statistics of samples against a dense exact-area refinement of the surface."""
     from surfwbn.analysis import capacity_stats
-    from surfwbn.surface import refine
+    from surfwbn.mesh.surface import refine
 
     pieces = refine(surface, np.sqrt(surface.area / (per_sample * len(result_points))))
     return capacity_stats(result_points, pieces.centroids, pieces.areas)

@@ -4,8 +4,8 @@ from scipy.spatial import cKDTree
 
 from data_gen.scatter import CLASS_NAMES, three_class_scatter
 from surfwbn.apps.abstract import abstract_scatter, point_effective_area, representative_counts
-from surfwbn.classes import point_measures
 from surfwbn.cli import main
+from surfwbn.transport.classes import point_measures
 
 
 def test_point_measures_put_equal_mass_on_each_class_point():

@@ -3,7 +3,7 @@ import pytest
 
 import surfwbn
 from surfwbn.analysis import interior_mask_square, low_frequency_power, spacing_stats
-from surfwbn.classes import build_measures, class_spec, default_weights, parse_combos
+from surfwbn.transport.classes import build_measures, class_spec, default_weights, parse_combos
 
 
 def test_default_weights_are_the_papers():
@@ -110,7 +110,7 @@ def test_random_weights_are_seeded():
 
 def test_conflicts_ratio_is_far_below_random(two_classes):
     from surfwbn.analysis import conflicts_ratio
-    from surfwbn.quadrature import square_grid_quadrature
+    from surfwbn.transport.quadrature import square_grid_quadrature
 
     dense = square_grid_quadrature(250**2)
     ours = conflicts_ratio(two_classes.points, two_classes.classes, dense.points, dense.masses)

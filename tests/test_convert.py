@@ -14,8 +14,8 @@ import pytest
 import surfwbn
 from surfwbn.convert import CLASS_COLOURS, as_surface
 from surfwbn.io import load_samples, load_surface
+from surfwbn.mesh.surface import Surface
 from surfwbn.pointcloud import PointSurface
-from surfwbn.surface import Surface
 
 SAMPLE = dict(seed=3, max_iter=3)
 

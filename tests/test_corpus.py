@@ -12,7 +12,7 @@ import surfwbn
 from data_gen.shared import corpus_dir
 from surfwbn.analysis import capacity_stats, spacing_stats
 from surfwbn.io import load_surface
-from surfwbn.surface import refine
+from surfwbn.mesh.surface import refine
 
 N = 3000
 # the bars of a uniform run

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from surfwbn import _kernels
-from surfwbn import cost as cost_module
-from surfwbn.cost import (
+from surfwbn.transport import cost as cost_module
+from surfwbn.transport.cost import (
     bend_factor,
     crease_corrected_cost,
     crease_factor,

@@ -4,10 +4,10 @@ import pytest
 import surfwbn
 from surfwbn.api import image_density
 from surfwbn.cli import main
-from surfwbn.density import density_masses
-from surfwbn.projection import build_projector
-from surfwbn.quadrature import surface_quadrature
-from surfwbn.surface import refine
+from surfwbn.mesh.projection import build_projector
+from surfwbn.mesh.surface import refine
+from surfwbn.transport.density import density_masses
+from surfwbn.transport.quadrature import surface_quadrature
 
 
 def test_ramp_density_quarters_match_figure_ten():

@@ -5,9 +5,9 @@ from scipy.spatial import cKDTree
 
 import surfwbn
 from surfwbn.analysis import spacing_stats
-from surfwbn.features import branch_counts, project_onto_lines, sharp_lines
+from surfwbn.mesh.features import branch_counts, project_onto_lines, sharp_lines
+from surfwbn.mesh.surface import make_surface
 from surfwbn.sampler import SamplerConfig, prepare
-from surfwbn.surface import make_surface
 
 from .conftest import dense_capacity, distance_to_mesh
 

@@ -8,12 +8,12 @@ import surfwbn
 from data_gen.meshes import folded_sheet, ramp_square, sphere
 from surfwbn.analysis import hex_spacing, spacing_stats
 from surfwbn.cli import main
-from surfwbn.cost import euclidean_cost, neighbour_table
-from surfwbn.geodesic import geodesic_cost, geodesic_table, surface_graph
 from surfwbn.io import load_samples
-from surfwbn.quadrature import surface_quadrature
+from surfwbn.mesh.surface import make_surface
 from surfwbn.sampler import SamplerConfig, prepare
-from surfwbn.surface import make_surface
+from surfwbn.transport.cost import euclidean_cost, neighbour_table
+from surfwbn.transport.geodesic import geodesic_cost, geodesic_table, surface_graph
+from surfwbn.transport.quadrature import surface_quadrature
 
 
 def _graph_distances(surface, m, sources, limit):

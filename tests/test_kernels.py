@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from surfwbn import _kernels
-from surfwbn.cost import crease_corrected_cost, euclidean_cost, neighbour_table
-from surfwbn.projection import build_projector, project
-from surfwbn.quadrature import quadrature_spacing
-from surfwbn.surface import refine
-from surfwbn.transport import sinkhorn
+from surfwbn.mesh.projection import build_projector, project
+from surfwbn.mesh.surface import refine
+from surfwbn.transport.cost import crease_corrected_cost, euclidean_cost, neighbour_table
+from surfwbn.transport.quadrature import quadrature_spacing
+from surfwbn.transport.sinkhorn import sinkhorn
 
 pytestmark = pytest.mark.skipif(not _kernels.AVAILABLE, reason="numba is not installed")
 
@@ -97,7 +97,7 @@ def test_projection_matches_the_numpy_code(spot, numpy_only):
 
 
 def test_quadrature_lloyd_step_matches_the_numpy_code(spot, numpy_only):
-    from surfwbn.quadrature import surface_quadrature
+    from surfwbn.transport.quadrature import surface_quadrature
 
     compiled = surface_quadrature(spot, 6000)
     reference = numpy_only(surface_quadrature, spot, 6000)
@@ -142,7 +142,7 @@ def test_listed_clusters_give_the_nearest_cluster_or_leave_the_piece_to_a_search
 
 
 def test_grid_clusters_match_the_numpy_code(spot, numpy_only):
-    from surfwbn.quadrature import _cluster_by_grid
+    from surfwbn.transport.quadrature import _cluster_by_grid
 
     pieces = refine(spot, 0.02)
     normals = spot.face_normals[pieces.parent_face]
@@ -156,7 +156,7 @@ def test_grid_clusters_match_the_numpy_code(spot, numpy_only):
 
 
 def test_refinement_matches_the_numpy_code(spot, numpy_only):
-    from surfwbn.surface import refine
+    from surfwbn.mesh.surface import refine
 
     for edge in (0.02, 0.05):
         compiled, reference = refine(spot, edge), numpy_only(refine, spot, edge)
@@ -192,7 +192,7 @@ def test_cell_extents_match_the_numpy_code(numpy_only, monkeypatch):
 
 def _needles_and_spot(spot):
     # the spot mesh and, beside it, fans of needle faces (long and thin: refined in strips)
-    from surfwbn.surface import make_surface
+    from surfwbn.mesh.surface import make_surface
 
     rng = np.random.default_rng(4)
     tips = rng.normal(size=(40, 3))
@@ -263,8 +263,8 @@ def test_pair_order_is_the_stable_order_of_the_pairs():
 
 
 def test_edge_faces_match_the_numpy_code(spot, numpy_only):
-    from surfwbn.features import _edge_faces
-    from surfwbn.surface import make_surface
+    from surfwbn.mesh.features import _edge_faces
+    from surfwbn.mesh.surface import make_surface
 
     compiled, reference = _edge_faces(spot.faces), numpy_only(_edge_faces, spot.faces)
     for got, expected in zip(compiled, reference, strict=True):

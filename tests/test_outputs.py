@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from surfwbn._atomic import TEMP_PREFIX, OutputSet, atomic_write, check_destination, outputs
 from surfwbn.cli import main
+from surfwbn.exchange.atomic import TEMP_PREFIX, OutputSet, atomic_write, check_destination, outputs
 from surfwbn.io import load_samples
 
 # tests may run as root, whom a read-only folder does not stop: these paths stop anyone

@@ -13,8 +13,8 @@ from surfwbn.apps.placement import (
 )
 from surfwbn.cli import main
 from surfwbn.io import bundled_mesh_path, load_surface
+from surfwbn.mesh.surface import unit_square
 from surfwbn.sampler import SamplerConfig
-from surfwbn.surface import unit_square
 from tests.conftest import distance_to_mesh
 
 

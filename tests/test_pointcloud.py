@@ -5,8 +5,8 @@ import pytest
 from scipy.spatial import cKDTree
 
 from surfwbn.pointcloud import find_holes, make_point_surface, mls_project, voronoi_pieces
-from surfwbn.quadrature import surface_quadrature
 from surfwbn.sampler import SamplerConfig, prepare, sample_surface
+from surfwbn.transport.quadrature import surface_quadrature
 
 from .conftest import dense_capacity, distance_to_mesh
 
@@ -261,7 +261,7 @@ def _halves(cloud, surface, dense):
     # the area of the cells' pieces on each half, by the face of the nearest piece of a fine
     # exact partition of the mesh, over that half's true area: where the area lies, whichever
     # point carries it (a dense point's cell at the step reaches into the sparse half)
-    from surfwbn.surface import refine
+    from surfwbn.mesh.surface import refine
 
     pieces = voronoi_pieces(
         cloud.points, cloud.normals, cloud.tree, noise=cloud.noise_ratio, holes=cloud.holes
@@ -275,7 +275,7 @@ def _halves(cloud, surface, dense):
 @pytest.fixture(scope="module")
 def small_sphere():
     from data_gen.meshes import sphere
-    from surfwbn.surface import make_surface
+    from surfwbn.mesh.surface import make_surface
 
     return make_surface(*sphere(1.0, 4))
 
@@ -498,7 +498,7 @@ def test_the_bunny_s_wide_base_holes_are_found_on_its_uneven_scan_and_nothing_el
 @pytest.mark.slow
 def test_uneven_bunny_cloud_samples_like_the_mesh_away_from_its_holes(bunny, uneven_bunny_runs):
     from surfwbn.analysis import hex_spacing
-    from surfwbn.surface import refine
+    from surfwbn.mesh.surface import refine
 
     n, cloud_points, mesh_points = uneven_bunny_runs
     d_hex = hex_spacing(bunny.area, n)

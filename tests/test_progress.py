@@ -8,9 +8,9 @@ import logging
 import pytest
 
 import surfwbn
-from surfwbn._progress import LOGGER, IterationBar, stage, stage_lines
 from surfwbn.cli import COMMANDS, _build_parser, main
 from surfwbn.io import bundled_mesh_path
+from surfwbn.progress import LOGGER, IterationBar, stage, stage_lines
 
 # --- the stage records and their lines ---------------------------------------------------------
 

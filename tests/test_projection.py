@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from surfwbn.projection import build_projector, project
-from surfwbn.quadrature import quadrature_spacing
-from surfwbn.surface import make_surface, refine
+from surfwbn.mesh.projection import build_projector, project
+from surfwbn.mesh.surface import make_surface, refine
+from surfwbn.transport.quadrature import quadrature_spacing
 
 from .conftest import distance_to_mesh
 

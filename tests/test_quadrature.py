@@ -3,8 +3,8 @@ import pytest
 from scipy.spatial import cKDTree
 
 from surfwbn.analysis import spacing_stats
-from surfwbn.quadrature import square_grid_quadrature, surface_quadrature
-from surfwbn.surface import make_surface, unit_square
+from surfwbn.mesh.surface import make_surface, unit_square
+from surfwbn.transport.quadrature import square_grid_quadrature, surface_quadrature
 
 from .conftest import distance_to_mesh, shared_mesh
 
@@ -88,7 +88,7 @@ def test_square_surface_uses_the_grid():
 
 @pytest.mark.parametrize("held_count", [0, 40])
 def test_lloyd_steps_are_repeated_voronoi_centroids(spot, held_count):
-    from surfwbn.quadrature import lloyd_steps, voronoi_centroids
+    from surfwbn.transport.quadrature import lloyd_steps, voronoi_centroids
 
     quadrature = surface_quadrature(spot, 8000)
     rng = np.random.default_rng(2)

@@ -6,8 +6,8 @@ from scipy.spatial import cKDTree
 
 import surfwbn
 from surfwbn.analysis import bond_orientational_order, interior_mask_square, spacing_stats
+from surfwbn.mesh.surface import make_surface, unit_square
 from surfwbn.sampler import SamplerConfig, initial_state, prepare, separate_close_pairs, step
-from surfwbn.surface import make_surface, unit_square
 
 from .conftest import dense_capacity, distance_to_mesh, shared_mesh
 

@@ -5,10 +5,10 @@ from scipy.spatial import cKDTree
 
 import surfwbn
 from surfwbn.analysis import spacing_stats
-from surfwbn.projection import build_projector, project
+from surfwbn.mesh.projection import build_projector, project
+from surfwbn.mesh.surface import make_surface, refine, unit_square
 from surfwbn.sampler import SamplerConfig
-from surfwbn.separation import close_pairs, separate
-from surfwbn.surface import make_surface, refine, unit_square
+from surfwbn.transport.separation import close_pairs, separate
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,7 @@ def test_close_pairs_and_their_deficits():
 def test_pairs_near_moved_points_are_every_such_pair_once():
     # the later steps' search: every pair within reach with a point of the subset, found
     # around the current positions in a tree of earlier ones, each once with i < j
-    from surfwbn.separation import _pairs_near
+    from surfwbn.transport.separation import _pairs_near
 
     rng = np.random.default_rng(3)
     earlier = rng.random((400, 3))
@@ -121,7 +121,7 @@ def test_pairs_across_a_thin_gap_stay_when_asked_and_part_otherwise():
 
 
 def test_samples_on_a_line_slide_along_it_and_stay_on_it():
-    from surfwbn.features import sharp_lines
+    from surfwbn.mesh.features import sharp_lines
 
     box = trimesh.creation.box([1.0, 1.3, 0.8]).subdivide().subdivide()
     surface = make_surface(box.vertices, box.faces)

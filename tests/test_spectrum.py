@@ -50,7 +50,7 @@ from surfwbn.analysis import (
     spacing_stats,
 )
 from surfwbn.analysis.plane_spectrum import _psa_window_radius
-from surfwbn.surface import make_surface, unit_square
+from surfwbn.mesh.surface import make_surface, unit_square
 
 
 def _window_transforms(nu, radii, steps=5000, reach=0.25):

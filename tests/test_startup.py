@@ -46,7 +46,9 @@ def test_config_and_cli_parser_load_no_heavy_module():
 
 
 def test_lazy_names_resolve_to_their_definitions():
-    from surfwbn import api, classes, sampler, surface
+    from surfwbn import api, sampler
+    from surfwbn.mesh import surface
+    from surfwbn.transport import classes
 
     assert surfwbn.sample is api.sample
     assert surfwbn.image_density is api.image_density
@@ -73,8 +75,8 @@ def test_every_exported_name_of_a_lazy_package_resolves(package):
 
 
 def test_config_metrics_match_the_geodesic_module():
-    from surfwbn.geodesic import METRICS
     from surfwbn.sampler import config
+    from surfwbn.transport.geodesic import METRICS
 
     assert config.METRICS == METRICS
     with pytest.raises(ValueError, match="metric must be one of euclidean, geodesic"):

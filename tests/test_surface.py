@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from surfwbn.surface import make_surface, principal_frame, refine, unit_square
+from surfwbn.mesh.surface import make_surface, principal_frame, refine, unit_square
 
 
 def test_single_triangle_area_and_normal():
@@ -96,7 +96,7 @@ def test_the_degeneracy_threshold_follows_the_mesh_not_its_position():
 
 
 def test_flipped_edges_finds_faces_run_the_wrong_way():
-    from surfwbn.surface import flipped_edges
+    from surfwbn.mesh.surface import flipped_edges
 
     square = unit_square()
     assert flipped_edges(square) == (0, 1)
@@ -105,7 +105,7 @@ def test_flipped_edges_finds_faces_run_the_wrong_way():
 
 
 def test_piece_count_is_the_refinement_size():
-    from surfwbn.surface import piece_count
+    from surfwbn.mesh.surface import piece_count
 
     vertices = np.array([[0, 0, 0], [1, 0, 0], [0.3, 0.8, 0], [0, 0, 1], [5, 0, 1], [2.5, 0.01, 1]], float)
     surface = make_surface(vertices, [[0, 1, 2], [3, 4, 5]])

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 import surfwbn
-from surfwbn.classes import build_measures, class_spec, effective_area, point_measures
-from surfwbn.quadrature import surface_quadrature
+from surfwbn.mesh.surface import planar_rectangle
 from surfwbn.sampler import prepare
-from surfwbn.surface import planar_rectangle
+from surfwbn.transport.classes import build_measures, class_spec, effective_area, point_measures
+from surfwbn.transport.quadrature import surface_quadrature
 
 
 def test_rectangle_gets_a_grid_of_square_cells():

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from surfwbn._threads import query_workers
-from surfwbn.cost import neighbour_table
+from surfwbn.transport.cost import neighbour_table
 
 
 def test_all_cores_unless_the_environment_says(monkeypatch):
@@ -23,7 +23,7 @@ def test_bad_thread_counts_are_refused(monkeypatch, value):
 
 
 def test_the_table_does_not_depend_on_the_threads(monkeypatch):
-    from surfwbn.cost import quad_trees
+    from surfwbn.transport.cost import quad_trees
 
     rng = np.random.default_rng(0)
     samples, quad = rng.random((2000, 3)), rng.random((25000, 3))  # large enough for threads

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from surfwbn.cost import euclidean_cost, neighbour_table
-from surfwbn.transport import sinkhorn
+from surfwbn.transport.cost import euclidean_cost, neighbour_table
+from surfwbn.transport.sinkhorn import sinkhorn
 
 ot = pytest.importorskip("ot")
 

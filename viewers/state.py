@@ -20,6 +20,7 @@ import numpy as np
 
 from surfwbn.analysis import captured_areas, spacing_stats
 from surfwbn.io import save_samples
+from surfwbn.mesh.surface import RefinedSurface, Surface, refine
 from surfwbn.sampler import (
     SURFACE_EPS,
     SamplerConfig,
@@ -33,7 +34,6 @@ from surfwbn.sampler import (
     result_from_state,
     step,
 )
-from surfwbn.surface import RefinedSurface, Surface, refine
 
 __all__ = [
     "Controls",

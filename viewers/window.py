@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from surfwbn._atomic import atomic_write
 from surfwbn._geometry import hex_spacing
 from surfwbn.convert import CLASS_COLOURS
+from surfwbn.exchange.atomic import atomic_write
 from surfwbn.plotting import legend_entries, place_camera, quiet_vtk, sphere_mesh, view_camera
 
 from . import state as controls

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validate import random_generator
-from ..surface import Surface
+from ..mesh.surface import Surface
 
 __all__ = ["hex_lattice", "random_square", "jittered_grid", "dart_throwing", "random_on_surface"]
 

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._progress import stage
 from .._validate import points_array
-from ..projection import SurfaceProjector, build_projector, project
-from ..surface import RefinedSurface, Surface, refine
+from ..mesh.projection import SurfaceProjector, build_projector, project
+from ..mesh.surface import RefinedSurface, Surface, refine
+from ..progress import stage
 from .dda import DifferentialSpectrum, differential_spectrum
 from .plane_spectrum import PlaneSpectrum, plane_spectrum
 from .spacing import (

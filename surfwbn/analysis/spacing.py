@@ -16,7 +16,7 @@ import numpy as np
 from scipy.spatial import Delaunay, cKDTree
 
 from .._geometry import hex_spacing, tangent_frames
-from ..quadrature import voronoi_centroids
+from ..transport.quadrature import voronoi_centroids
 
 if TYPE_CHECKING:
     from ..sampler import SamplerState, SamplingProblem

@@ -19,9 +19,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .._validate import positive_float
-from ..classes import point_measures
+from ..mesh.surface import planar_rectangle
 from ..sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, config_for, sample_surface
-from ..surface import planar_rectangle
+from ..transport.classes import point_measures
 from .presets import ABSTRACTION_CONFIG
 
 __all__ = ["Abstraction", "abstract_scatter", "representative_counts", "point_effective_area"]

@@ -27,12 +27,12 @@ from scipy.spatial import cKDTree
 
 from .._geometry import tangent_frames
 from .._validate import random_generator
-from ..classes import class_spec
-from ..projection import build_projector, project
-from ..quadrature import quadrature_spacing
+from ..mesh.projection import build_projector, project
+from ..mesh.surface import Surface, refine
 from ..sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
-from ..separation import Separation, separate
-from ..surface import Surface, refine
+from ..transport.classes import class_spec
+from ..transport.quadrature import quadrature_spacing
+from ..transport.separation import Separation, separate
 
 __all__ = [
     "Placement",
@@ -130,7 +130,7 @@ def separate_objects(
 
     Examples
     --------
-    >>> from surfwbn.surface import unit_square
+    >>> from surfwbn.mesh.surface import unit_square
     >>> p = np.array([[0.5, 0.5, 0], [0.55, 0.5, 0]]); n = np.tile([0.0, 0, 1], (2, 1))
     >>> s = separate_objects(unit_square(), p, n, np.array([0.05, 0.05]))
     >>> s.overlapping_before, s.overlapping_after, bool(np.linalg.norm(s.points[0] - s.points[1]) >= 0.1)
@@ -210,7 +210,7 @@ def place_objects(
 
     Examples
     --------
-    >>> from surfwbn.surface import unit_square
+    >>> from surfwbn.mesh.surface import unit_square
     >>> placed = place_objects(unit_square(), [5, 20], seed=0, config=SamplerConfig(max_iter=5))
     >>> placed.points.shape, bool(placed.radii[0] > placed.radii[-1])
     ((25, 3), True)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._progress import stage
+from ..progress import stage
 
 __all__ = ["Reconstruction", "poisson_reconstruct", "density_threshold"]
 

@@ -18,10 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import positive_int
-from ..classes import class_spec
-from ..density import raster_density
+from ..mesh.surface import planar_rectangle
 from ..sampler import SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
-from ..surface import planar_rectangle
+from ..transport.classes import class_spec
+from ..transport.density import raster_density
 from .presets import MODELS
 
 __all__ = ["MODELS", "InkChannels", "Stippling", "decompose", "ink_counts", "stipple_image"]

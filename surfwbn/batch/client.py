@@ -7,8 +7,8 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from .._progress import stage
 from .._validate import positive_float, positive_int
+from ..progress import stage
 from .worker import one_line
 
 __all__ = ["dask_client"]

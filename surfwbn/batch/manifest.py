@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .._atomic import atomic_write
+from ..exchange.atomic import atomic_write
 from .settings import BatchSettings
 
 if TYPE_CHECKING:

@@ -10,7 +10,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from .._atomic import check_destination
+from ..exchange.atomic import check_destination
 from ..io import save_samples
 from .client import dask_client
 from .lock import output_folder

@@ -12,7 +12,7 @@ import numpy as np
 from ..analysis import spacing_stats
 from ..api import sample
 from ..io import load_surface, load_vertex_density
-from ..surface import Surface
+from ..mesh.surface import Surface
 from .settings import BatchSettings
 
 __all__ = ["ShapeSamples", "normalize_unit_sphere", "sample_shape", "one_line"]

@@ -11,7 +11,7 @@ import importlib
 import sys
 import warnings
 
-from .._progress import stage_lines
+from ..progress import stage_lines
 from ._common import Parser, version_text
 
 __all__ = ["main", "COMMANDS"]

@@ -9,7 +9,7 @@ import sys
 from fractions import Fraction
 from pathlib import Path
 
-from .._progress import IterationBar
+from ..progress import IterationBar
 
 
 class Parser(argparse.ArgumentParser):
@@ -205,7 +205,7 @@ def sampler_config(args: argparse.Namespace, base=None):
 
 def add_view_option(parser: argparse.ArgumentParser) -> None:
     """Add ``--view``, the side a ``--png`` picture shows (:data:`surfwbn.plotting.VIEWS`)."""
-    from .._views import VIEWS
+    from ..render.views import VIEWS
 
     parser.add_argument(
         "--view",
@@ -219,8 +219,8 @@ def add_view_option(parser: argparse.ArgumentParser) -> None:
 def samples_picture(png, name: str, points, normals, classes, surface, *, square: bool, view: str) -> None:
     """Write the ``--png`` picture of samples on their surface (a rendering stage), as
     ``sample`` and ``analyze`` draw them: coloured by class, titled ``<name>: <n> samples``."""
-    from .._progress import stage
     from ..plotting import render_samples_png, surface_geometry
+    from ..progress import stage
 
     stage("rendering")(render_samples_png)(
         png,

@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from .._progress import stage
+from ..progress import stage
 from ._common import Progress, add_sampler_options, check_png, counts, ratio, sampler_config
 
 __all__ = ["add_parser", "run"]
@@ -42,8 +42,8 @@ def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn abstract``; returns the exit status."""
     import numpy as np
 
-    from .._atomic import outputs
     from ..apps.abstract import ABSTRACTION_CONFIG, abstract_scatter, representative_counts
+    from ..exchange.atomic import outputs
     from ..io import check_suffix, load_scatter_csv, save_scatter_csv
     from ..plotting import render_abstraction_png
 

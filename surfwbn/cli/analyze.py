@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from .._progress import stage
+from ..progress import stage
 from ._common import add_view_option, check_png, samples_picture
 
 __all__ = ["add_parser", "run"]
@@ -64,7 +64,7 @@ def _check_output(path: Path | None, suffix: str, flag: str) -> None:
 
 def _surface_for(path: Path, settings: dict, args, cache: dict):
     from ..io import load_surface
-    from ..surface import unit_square
+    from ..mesh.surface import unit_square
 
     if args.square:
         return "unit square", unit_square()
@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn analyze``; returns the exit status."""
     import numpy as np
 
-    from .._atomic import outputs
+    from ..exchange.atomic import outputs
 
     _check_output(args.plot, ".png", "--plot")
     _check_output(args.json, ".json", "--json")
@@ -153,9 +153,9 @@ def picture_paths(png: Path | None, samples: list[Path]) -> list[Path]:
 def _analyze(args: argparse.Namespace, pictures: list[Path]) -> int:  # noqa: C901
     import numpy as np
 
-    from .._atomic import atomic_write
     from ..analysis import analyze_points, hex_spacing, local_density, make_domain
-    from ..projection import project
+    from ..exchange.atomic import atomic_write
+    from ..mesh.projection import project
 
     loaded = [(path, *_load(path)) for path in args.samples]
     cache: dict = {}

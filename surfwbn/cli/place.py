@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from .._progress import stage
+from ..progress import stage
 from ._common import (
     Progress,
     add_count_option,
@@ -52,8 +52,8 @@ def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn place``; returns the exit status."""
     import numpy as np
 
-    from .._atomic import outputs
     from ..apps.placement import instance_geometry, place_objects
+    from ..exchange.atomic import outputs
     from ..io import check_suffix, load_surface, save_arrays, save_mesh
 
     output = check_suffix(args.output, (".npz",), "output")

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from .._progress import stage
+from ..progress import stage
 from ._common import Progress, add_sampler_options, add_view_option, check_png, sampler_config
 
 __all__ = ["add_parser", "run"]
@@ -51,8 +51,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn reconstruct``; returns the exit status."""
 
-    from .._atomic import outputs
     from ..apps.reconstruction import poisson_reconstruct
+    from ..exchange.atomic import outputs
     from ..io import check_mesh_output_path, check_output_path, load_surface, save_mesh, save_samples
     from ..pointcloud import PointSurface, make_point_surface
     from ..sampler import sample_surface

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from .._progress import stage
+from ..progress import stage
 from ._common import (
     Progress,
     add_count_option,
@@ -164,8 +164,8 @@ def _density_from(args: argparse.Namespace, n_classes: int):
 def _surface_from(args: argparse.Namespace):
     """The surface to sample and its name for the summary: the square, the mesh or the bundled one."""
     from ..io import bundled_mesh_path, load_surface
+    from ..mesh.surface import unit_square
     from ..pointcloud import PointSurface
-    from ..surface import unit_square
 
     if args.square:
         return unit_square(), "unit square"
@@ -185,10 +185,10 @@ def _surface_from(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn sample``; returns the exit status."""
-    from .._atomic import outputs
     from ..api import sample
-    from ..classes import class_spec
+    from ..exchange.atomic import outputs
     from ..io import check_output_path, save_samples
+    from ..transport.classes import class_spec
 
     if args.square and args.mesh is not None:
         raise ValueError("give either a mesh or --square, not both")

@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from .._progress import stage
+from ..progress import stage
 from ._common import Progress, add_sampler_options, check_png, sampler_config
 
 __all__ = ["add_parser", "run"]
@@ -46,8 +46,8 @@ def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn stipple``; returns the exit status."""
     import numpy as np
 
-    from .._atomic import outputs
     from ..apps.stipple import stipple_image
+    from ..exchange.atomic import outputs
     from ..io import check_suffix, read_image, save_arrays
     from ..plotting import render_stippling_png, write_stippling_svg
 

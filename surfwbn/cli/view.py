@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .._progress import stage
+from ..progress import stage
 from ._common import Progress, add_sampler_options, add_view_option, counts
 
 __all__ = ["add_parser", "run"]
@@ -79,9 +79,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn view``; returns the exit status."""
-    from .._atomic import outputs
+    from ..exchange.atomic import outputs
     from ..io import bundled_mesh_path, check_output_path, load_surface
-    from ..surface import unit_square
+    from ..mesh.surface import unit_square
 
     if args.square and args.mesh is not None:
         raise ValueError("give either a mesh or --square, not both")

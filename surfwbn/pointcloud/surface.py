@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._progress import stage
 from .._validate import points_array
+from ..progress import stage
 from .areas import HoleDisks, find_holes, voronoi_pieces
 from .clean import _CLEAN_RATIO, _NOISY_RATIO, first_copies, noise_ratio, outlier_mask
 from .orient import orient_normals

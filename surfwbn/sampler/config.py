@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING
 from .._validate import positive_float, positive_int
 
 if TYPE_CHECKING:
+    from ..mesh.surface import Surface
     from ..pointcloud import PointSurface
-    from ..surface import Surface
 
 # The metrics of surfwbn.geodesic (which imports scipy's graph code): spelt out here so that
 # the settings load without it; tests check that the two agree.
@@ -171,7 +171,7 @@ def default_eps(surface: Surface | PointSurface) -> float:
     float
         ``PLANAR_EPS`` (0.25) for a planar rectangle, ``SURFACE_EPS`` (0.22) otherwise.
     """
-    from ..surface import Surface
+    from ..mesh.surface import Surface
 
     planar = isinstance(surface, Surface) and surface.planar_extent is not None
     return PLANAR_EPS if planar else SURFACE_EPS

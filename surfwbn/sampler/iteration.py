@@ -11,12 +11,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._geometry import hex_spacing
-from ..cost import NeighbourTable, crease_corrected_cost, euclidean_cost, refreshed_table
-from ..features import project_onto_lines
-from ..geodesic import geodesic_cost, pairs_apart, tangent_pull
-from ..projection import SurfaceProjector, candidate_faces, project
-from ..separation import separate
-from ..transport import sinkhorn
+from ..mesh.features import project_onto_lines
+from ..mesh.projection import SurfaceProjector, candidate_faces, project
+from ..transport.cost import NeighbourTable, crease_corrected_cost, euclidean_cost, refreshed_table
+from ..transport.geodesic import geodesic_cost, pairs_apart, tangent_pull
+from ..transport.separation import separate
+from ..transport.sinkhorn import sinkhorn
 from .config import SamplerConfig
 from .problem import SamplerState, SamplingProblem
 

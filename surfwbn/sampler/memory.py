@@ -7,11 +7,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..classes import ClassSpec, class_spec
-from ..cost import neighbour_count
+from ..mesh.surface import Surface, piece_count
 from ..pointcloud import PointSurface
-from ..quadrature import PIECE_EDGE, quadrature_spacing
-from ..surface import Surface, piece_count
+from ..transport.classes import ClassSpec, class_spec
+from ..transport.cost import neighbour_count
+from ..transport.quadrature import PIECE_EDGE, quadrature_spacing
 from .config import SamplerConfig, config_for, default_eps
 
 __all__ = ["memory_estimate", "check_memory"]
@@ -69,7 +69,7 @@ def memory_estimate(
 
     Examples
     --------
-    >>> from surfwbn.surface import unit_square
+    >>> from surfwbn.mesh.surface import unit_square
     >>> round(memory_estimate(unit_square(), 100000, SamplerConfig()) / 2**30, 2)  # GiB
     0.96
     """

@@ -9,17 +9,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._geometry import hex_spacing
-from .._progress import stage
 from .._threads import one_blas_thread
-from ..classes import ClassSpec, Measure, PointMeasures, build_measures, class_spec
-from ..cost import QuadTrees, quad_trees
-from ..density import DensityLike, density_masses
-from ..features import FeatureLines, branch_counts, project_onto_lines, sharp_lines
-from ..geodesic import GeodesicTable, geodesic_table
+from ..mesh.features import FeatureLines, branch_counts, project_onto_lines, sharp_lines
+from ..mesh.projection import MLSProjector, SurfaceProjector, build_mls_projector, build_projector, project
+from ..mesh.surface import Surface, refine
 from ..pointcloud import PointSurface
-from ..projection import MLSProjector, SurfaceProjector, build_mls_projector, build_projector, project
-from ..quadrature import Quadrature, quadrature_spacing, surface_quadrature
-from ..surface import Surface, refine
+from ..progress import stage
+from ..transport.classes import ClassSpec, Measure, PointMeasures, build_measures, class_spec
+from ..transport.cost import QuadTrees, quad_trees
+from ..transport.density import DensityLike, density_masses
+from ..transport.geodesic import GeodesicTable, geodesic_table
+from ..transport.quadrature import Quadrature, quadrature_spacing, surface_quadrature
 from .config import SamplerConfig, config_for
 from .memory import _PROJECTOR_PIECE, _check_memory
 from .problem import SamplingProblem, _is_uniform

@@ -12,14 +12,14 @@ import numpy as np
 
 from .._geometry import hex_spacing
 from .._version import package_version
-from ..classes import ClassSpec, Measure
-from ..cost import NeighbourTable, QuadTrees
-from ..features import FeatureLines
-from ..geodesic import GeodesicTable
+from ..mesh.features import FeatureLines
+from ..mesh.projection import MLSProjector, SurfaceProjector
+from ..mesh.surface import Surface
 from ..pointcloud import PointSurface
-from ..projection import MLSProjector, SurfaceProjector
-from ..quadrature import Quadrature
-from ..surface import Surface
+from ..transport.classes import ClassSpec, Measure
+from ..transport.cost import NeighbourTable, QuadTrees
+from ..transport.geodesic import GeodesicTable
+from ..transport.quadrature import Quadrature
 from .config import SamplerConfig
 
 __all__ = [

@@ -11,12 +11,12 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._progress import stage
 from .._validate import random_generator
-from ..classes import ClassSpec, PointMeasures
-from ..density import DensityLike
+from ..mesh.surface import Surface, flipped_edges
 from ..pointcloud import PointSurface
-from ..surface import Surface, flipped_edges
+from ..progress import stage
+from ..transport.classes import ClassSpec, PointMeasures
+from ..transport.density import DensityLike
 from .config import SamplerConfig
 from .iteration import _separates_after, separate_close_pairs, step
 from .preparation import prepare

@@ -16,9 +16,9 @@ from .. import _kernels
 from .._geometry import hex_spacing
 from .._threads import one_blas_thread
 from .._validate import random_generator
-from ..features import project_onto_lines
-from ..quadrature import lloyd_steps, voronoi_centroids
-from ..surface import principal_frame
+from ..mesh.features import project_onto_lines
+from ..mesh.surface import principal_frame
+from ..transport.quadrature import lloyd_steps, voronoi_centroids
 from .iteration import _projected
 from .problem import SamplerState, SamplingProblem, SeedLike, quadrature_masses_of
 

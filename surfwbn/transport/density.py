@@ -11,11 +11,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ._threads import query_workers
-from .pointcloud import PointSurface
-from .projection import MLSProjector, SurfaceProjector, barycentric, project
+from .._threads import query_workers
+from ..mesh.projection import MLSProjector, SurfaceProjector, barycentric, project
+from ..mesh.surface import Surface
+from ..pointcloud import PointSurface
 from .quadrature import Quadrature
-from .surface import Surface
 
 __all__ = ["DensityLike", "density_masses", "darkness_density", "raster_density"]
 

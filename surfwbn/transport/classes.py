@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import points_array, positive_int
+from .._validate import points_array, positive_int
 
 __all__ = [
     "ClassSpec",

@@ -16,11 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from . import _kernels
-from ._threads import query_workers
-from ._validate import positive_int
-from .pointcloud import PointSurface, mls_project, voronoi_pieces
-from .surface import RefinedSurface, Surface, principal_frame, refine
+from .. import _kernels
+from .._threads import query_workers
+from .._validate import positive_int
+from ..mesh.surface import RefinedSurface, Surface, principal_frame, refine
+from ..pointcloud import PointSurface, mls_project, voronoi_pieces
 
 __all__ = [
     "Quadrature",
@@ -397,7 +397,7 @@ def surface_quadrature(
 
     Examples
     --------
-    >>> from surfwbn.surface import unit_square
+    >>> from surfwbn.mesh.surface import unit_square
     >>> q = surface_quadrature(unit_square(), 400)
     >>> bool(abs(q.masses.sum() - 1) < 1e-12)
     True

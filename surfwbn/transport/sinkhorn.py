@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from . import _kernels
+from .. import _kernels
 from .cost import SparseCost
 
 __all__ = ["TransportPlan", "sinkhorn"]
@@ -161,7 +161,7 @@ def sinkhorn(
     Examples
     --------
     >>> import numpy as np
-    >>> from surfwbn.cost import euclidean_cost, neighbour_table
+    >>> from surfwbn.transport.cost import euclidean_cost, neighbour_table
     >>> rng = np.random.default_rng(0)
     >>> x, y = rng.random((5, 3)), rng.random((40, 3))
     >>> c = euclidean_cost(neighbour_table(x, y, np.inf), x, y, np.inf)

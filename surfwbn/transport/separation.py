@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .features import FeatureLines, project_onto_lines
-from .projection import MLSProjector, SurfaceProjector, project
+from ..mesh.features import FeatureLines, project_onto_lines
+from ..mesh.projection import MLSProjector, SurfaceProjector, project
 
 __all__ = ["PairFilter", "Separation", "close_pairs", "separate"]
 

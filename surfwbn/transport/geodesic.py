@@ -60,11 +60,11 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
-from ._threads import query_workers
+from .._threads import query_workers
+from ..mesh.projection import build_projector, project
+from ..mesh.surface import Surface, make_surface, refine
 from .cost import SparseCost, crease_factor
-from .projection import build_projector, project
 from .quadrature import Quadrature
-from .surface import Surface, make_surface, refine
 
 __all__ = [
     "METRICS",

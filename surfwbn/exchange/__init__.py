@@ -1,0 +1,1 @@
+"""Files: reading surfaces, samples and images, writing samples and meshes, all or nothing."""

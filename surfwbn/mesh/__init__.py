@@ -1,0 +1,1 @@
+"""Triangle meshes: the Surface, its refinement, closest points and sharp feature lines."""

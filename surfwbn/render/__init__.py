@@ -1,0 +1,1 @@
+"""Pictures: cameras, renderers, figures and the class palette."""
