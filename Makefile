@@ -21,7 +21,7 @@ $(VENV)/.installed: pyproject.toml
 	$(BIN)/python -m pip install -q --no-cache-dir --upgrade pip
 	$(BIN)/python -m pip install -q --no-cache-dir -e '.[all,test]'
 	@echo "compiling surfwbn's kernels once (cached on disk), about 10 s"
-	$(BIN)/python -c "import surfwbn._kernels as k; k.warm_up()"
+	$(BIN)/python -c "import surfwbn.kernels as k; k.warm_up()"
 	touch $@
 
 setup: $(VENV)/.installed

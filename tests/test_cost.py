@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from surfwbn import _kernels
+from surfwbn.transport import _kernels
 from surfwbn.transport import cost as cost_module
 from surfwbn.transport.cost import (
     bend_factor,

@@ -3,21 +3,24 @@
 import numpy as np
 import pytest
 
-from surfwbn import _kernels
+from surfwbn import kernels
+from surfwbn.mesh import _kernels as mesh_kernels
 from surfwbn.mesh.projection import build_projector, project
 from surfwbn.mesh.surface import refine
+from surfwbn.transport import _kernels as transport_kernels
 from surfwbn.transport.cost import crease_corrected_cost, euclidean_cost, neighbour_table
 from surfwbn.transport.quadrature import quadrature_spacing
 from surfwbn.transport.sinkhorn import sinkhorn
 
-pytestmark = pytest.mark.skipif(not _kernels.AVAILABLE, reason="numba is not installed")
+pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
 
 
 @pytest.fixture
 def numpy_only(monkeypatch):
     def run(function, *args, **kwargs):
         with monkeypatch.context() as patch:
-            patch.setattr(_kernels, "AVAILABLE", False)
+            for module in kernels.kernel_modules():
+                patch.setattr(module, "AVAILABLE", False)
             return function(*args, **kwargs)
 
     return run
@@ -125,7 +128,7 @@ def test_listed_clusters_give_the_nearest_cluster_or_leave_the_piece_to_a_search
     shares = []
     for listed in (3, 8):
         distance, neighbours = tree.query(features, k=listed + 1)
-        found = _kernels.nearest_listed(
+        found = transport_kernels.nearest_listed(
             pieces, piece_normals, scale, clusters, cluster_normals, own, neighbours[:, 1:], distance[:, -1]
         )
         decided = found >= 0
@@ -135,7 +138,7 @@ def test_listed_clusters_give_the_nearest_cluster_or_leave_the_piece_to_a_search
     assert 0.3 < shares[0] < shares[1]
     assert shares[1] > 0.8
     # a list that proves nothing decides nothing
-    none = _kernels.nearest_listed(
+    none = transport_kernels.nearest_listed(
         pieces, piece_normals, scale, clusters, cluster_normals, own, neighbours[:, 1:], np.zeros(400)
     )
     assert np.all(none == -1)
@@ -248,7 +251,7 @@ def test_dense_ranks_number_the_distinct_keys_in_order(size):
     keys = np.random.default_rng(size).integers(0, size, 3000)
     keys[0] = size - 1  # the last possible key
     ranks = np.empty(len(keys), dtype=np.int64)
-    count = _kernels._dense_ranks(keys, size, ranks)
+    count = transport_kernels._dense_ranks(keys, size, ranks)
     distinct, inverse = np.unique(keys, return_inverse=True)
     assert count == len(distinct)
     np.testing.assert_array_equal(ranks, inverse.ravel())
@@ -258,8 +261,8 @@ def test_pair_order_is_the_stable_order_of_the_pairs():
     rng = np.random.default_rng(6)
     first, second = rng.integers(0, 50, 4000), rng.integers(0, 50, 4000)
     expected = np.argsort(first * 50 + second, kind="stable")
-    np.testing.assert_array_equal(_kernels.pair_order(first, second, 50), expected)
-    assert len(_kernels.pair_order(first[:0], second[:0], 50)) == 0
+    np.testing.assert_array_equal(mesh_kernels.pair_order(first, second, 50), expected)
+    assert len(mesh_kernels.pair_order(first[:0], second[:0], 50)) == 0
 
 
 def test_edge_faces_match_the_numpy_code(spot, numpy_only):

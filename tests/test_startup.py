@@ -16,7 +16,7 @@ from surfwbn.analysis import interior_mask_square, spacing_stats
 from tests.conftest import dense_capacity
 
 # modules a new user should not wait for before the first sampling call
-HEAVY = ("open3d", "pyvista", "matplotlib", "dask", "numba", "surfwbn._kernels", "scipy.sparse")
+HEAVY = ("open3d", "pyvista", "matplotlib", "dask", "numba", "surfwbn.kernels", "scipy.sparse")
 
 
 def _loaded_after(code: str, env: dict | None = None) -> list[str]:
@@ -84,9 +84,9 @@ def test_config_metrics_match_the_geodesic_module():
 
 
 def _numba_available() -> bool:
-    from surfwbn import _kernels
+    from surfwbn import kernels
 
-    return _kernels.AVAILABLE
+    return kernels.AVAILABLE
 
 
 needs_numba = pytest.mark.skipif(not _numba_available(), reason="numba not installed")
@@ -95,7 +95,7 @@ needs_numba = pytest.mark.skipif(not _numba_available(), reason="numba not insta
 @needs_numba
 def test_kernels_cached_is_false_for_an_empty_cache_and_compiles_nothing(tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    code = "import surfwbn._kernels as k\nprint(k.kernels_cached(), sum(k.compiled_kernels().values()))"
+    code = "import surfwbn.kernels as k\nprint(k.kernels_cached(), sum(k.compiled_kernels().values()))"
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert done.stdout.split() == ["False", "0"]
     assert not [path for path in tmp_path.rglob("*") if path.is_file()]
@@ -105,7 +105,7 @@ def test_kernels_cached_is_false_for_an_empty_cache_and_compiles_nothing(tmp_pat
 @pytest.mark.slow
 def test_warm_up_fills_the_cache_that_a_run_then_uses(tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    warm = "import json, surfwbn._kernels as k\nprint(json.dumps(k.warm_up()))"
+    warm = "import json, surfwbn.kernels as k\nprint(json.dumps(k.warm_up()))"
     compiled = json.loads(
         subprocess.run([sys.executable, "-c", warm], env=env, capture_output=True, text=True, check=True)
         .stdout.strip()
@@ -113,7 +113,7 @@ def test_warm_up_fills_the_cache_that_a_run_then_uses(tmp_path):
     )
     assert compiled and all(count >= 1 for count in compiled.values())
     run = (
-        "import json, surfwbn, surfwbn._kernels as k\n"
+        "import json, surfwbn, surfwbn.kernels as k\n"
         "cached = k.kernels_cached()\n"
         "surfwbn.sample(surfwbn.unit_square(), 300, seed=0)\n"
         "misses = {n: len(d.stats.cache_misses) for n, d in k._dispatchers().items()}\n"
@@ -129,10 +129,10 @@ def test_warm_up_fills_the_cache_that_a_run_then_uses(tmp_path):
     ("cached", "quiet", "expected"), [(False, False, 1), (True, False, 0), (False, True, 0)]
 )
 def test_cli_notes_a_compile_once_on_stderr(monkeypatch, capsys, cached, quiet, expected):
-    from surfwbn import _kernels
+    from surfwbn import kernels
     from surfwbn.cli._common import note_compile
 
-    monkeypatch.setattr(_kernels, "kernels_cached", lambda: cached)
+    monkeypatch.setattr(kernels, "kernels_cached", lambda: cached)
     note_compile(quiet=quiet)
     captured = capsys.readouterr()
     assert captured.out == ""

@@ -128,7 +128,7 @@ def note_compile(*, quiet: bool) -> None:
     The first run after an install without ``make setup`` compiles them for about 10 s in
     silence otherwise; the check reads the cache without compiling.
     """
-    from .._kernels import kernels_cached
+    from ..kernels import kernels_cached
 
     if not quiet and not kernels_cached():
         print("surfwbn: compiling surfwbn's kernels once, about 10 s", file=sys.stderr)

@@ -33,7 +33,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from .. import _kernels
+from . import _kernels
 from .surface import Surface
 
 __all__ = ["FeatureLines", "LineProjection", "sharp_lines", "branch_counts", "project_onto_lines"]

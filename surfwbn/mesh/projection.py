@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .. import _kernels
 from .._threads import query_workers
 from ..pointcloud import PointSurface, mls_project
+from . import _kernels
 from .surface import RefinedSurface, Surface
 
 __all__ = [

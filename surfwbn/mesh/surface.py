@@ -7,8 +7,8 @@ from functools import cached_property
 
 import numpy as np
 
-from .. import _kernels
 from .._validate import points_array, positive_float
+from . import _kernels
 
 __all__ = [
     "Surface",

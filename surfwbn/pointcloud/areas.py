@@ -14,9 +14,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from .. import _kernels
 from .._geometry import tangent_frames
 from .._threads import query_workers
+from . import _kernels
 from .clean import _CLEAN_RATIO, _NOISY_RATIO
 
 __all__ = ["VoronoiPieces", "voronoi_pieces", "HoleDisks", "find_holes"]

@@ -12,13 +12,13 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .. import _kernels
 from .._geometry import hex_spacing
 from .._threads import one_blas_thread
 from .._validate import random_generator
 from ..mesh.features import project_onto_lines
 from ..mesh.surface import principal_frame
 from ..transport.quadrature import lloyd_steps, voronoi_centroids
+from . import _kernels
 from .iteration import _projected
 from .problem import SamplerState, SamplingProblem, SeedLike, quadrature_masses_of
 

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .. import _kernels
 from .._threads import query_workers
+from . import _kernels
 
 __all__ = [
     "NeighbourTable",

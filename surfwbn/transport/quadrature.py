@@ -16,11 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .. import _kernels
 from .._threads import query_workers
 from .._validate import positive_int
 from ..mesh.surface import RefinedSurface, Surface, principal_frame, refine
 from ..pointcloud import PointSurface, mls_project, voronoi_pieces
+from . import _kernels
 
 __all__ = [
     "Quadrature",

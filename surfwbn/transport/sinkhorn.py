@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .. import _kernels
+from . import _kernels
 from .cost import SparseCost
 
 __all__ = ["TransportPlan", "sinkhorn"]
