@@ -30,7 +30,7 @@ import numpy as np
 def _time_bunny(mesh: Path, n: int) -> dict:
     import surfwbn
     from surfwbn.analysis import analyze_points, make_domain
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
 
     surface = load_surface(mesh)
     points = surfwbn.sample(surface, n, seed=0).points

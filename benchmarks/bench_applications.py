@@ -124,7 +124,7 @@ def _delta_avg(points: np.ndarray, area: float) -> float:
 
 def place_rows(seed: int = 0) -> list[dict]:
     from surfwbn.apps.placement import overlap_ratios, place_objects
-    from surfwbn.io import bundled_mesh_path, load_surface
+    from surfwbn.exchange import bundled_mesh_path, load_surface
     from surfwbn.mesh.surface import unit_square
 
     rows = []

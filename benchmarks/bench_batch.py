@@ -55,7 +55,7 @@ def make_primitives(folder: Path, count: int, seed: int = 0) -> list[Path]:
 
 def run_once(pattern: str, out_dir: Path, n: int, workers: int) -> dict:
     from surfwbn.batch import BatchSettings, dask_client, find_shapes, output_folder, plan_batch, run_batch
-    from surfwbn.io import load_samples
+    from surfwbn.exchange import load_samples
 
     settings = BatchSettings(n=n)
     load = os.getloadavg()[0]

@@ -34,7 +34,7 @@ def _stats(points, area, planar):
 
 def _run(case: dict) -> dict:
     import surfwbn
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
 
     planar = case["mesh"] is None
     surface = surfwbn.unit_square() if planar else load_surface(case["mesh"])

@@ -34,7 +34,7 @@ import numpy as np
 
 def _run_case(case: dict) -> dict:
     from surfwbn.analysis import capacity_stats, spacing_stats
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
     from surfwbn.mesh.surface import refine
     from surfwbn.sampler import SamplerConfig, finish_run, initial_state, prepare, step
 
@@ -76,7 +76,7 @@ def _run_case(case: dict) -> dict:
 def _heat_method(mesh: str, sizes: list[int]) -> dict:
     import potpourri3d as pp3d
 
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
 
     surface = load_surface(mesh)
     start = time.perf_counter()
@@ -102,7 +102,7 @@ def _closest_pairs(case: dict) -> dict:
 
     import surfwbn
     from surfwbn.analysis import capacity_stats, hex_spacing, spacing_stats
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
     from surfwbn.mesh.surface import refine
 
     surface = load_surface(case["mesh"])

@@ -100,7 +100,7 @@ def main() -> int:
 
     from data_gen.scans import make_scan
     from data_gen.shared import corpus_dir
-    from surfwbn.io import bundled_mesh_path, load_surface
+    from surfwbn.exchange import bundled_mesh_path, load_surface
     from surfwbn.mesh.surface import make_surface
     from surfwbn.pointcloud import make_point_surface
     from surfwbn.sampler import sample_surface

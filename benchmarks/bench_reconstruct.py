@@ -59,7 +59,7 @@ def _voxel_cloud(points: np.ndarray, n: int) -> np.ndarray:
 def main() -> int:
     from data_gen.scans import make_scan
     from surfwbn.apps.reconstruction import poisson_reconstruct
-    from surfwbn.io import bundled_mesh_path, load_surface
+    from surfwbn.exchange import bundled_mesh_path, load_surface
     from surfwbn.pointcloud import estimate_normals, make_point_surface
     from surfwbn.sampler import sample_surface
 

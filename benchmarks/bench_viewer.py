@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     import surfwbn_viewer as viewer
     from surfwbn_viewer.window import draw, make_plotter
 
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
 
     surface = load_surface(args.mesh)
     setup, state = _seconds(lambda: viewer.new_state(surface, args.n, seed=0, max_iter=args.steps * 3))

@@ -138,7 +138,7 @@ def run_method(method: str, surface, n: int) -> tuple[float, np.ndarray]:
 
 def run_mesh(path: Path, n: int, methods: list[str]) -> list[dict]:
     """The rows of one mesh: one per method."""
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
 
     surface = load_surface(path)
     rows = []

@@ -73,7 +73,7 @@ def _peak_rss_mb() -> float:
 
 
 def _load(mesh: str | None, subdivisions: int = 0):
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
     from surfwbn.mesh.surface import make_surface, unit_square
 
     if mesh is None:

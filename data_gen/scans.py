@@ -525,7 +525,7 @@ def noise_level(scan_path: str | Path, mesh_path: str | Path | None = None) -> f
     float
         Comparable to the ``noise`` the scan was made with.
     """
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
     from surfwbn.mesh.projection import build_projector, project
     from surfwbn.mesh.surface import refine
 
@@ -568,7 +568,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     args = parser.parse_args(argv)
     try:
-        from surfwbn.io import load_surface
+        from surfwbn.exchange import load_surface
 
         if not args.views and args.count <= 0:
             raise ValueError(f"-n/--count must be a positive integer, got {args.count}")

@@ -15,8 +15,7 @@ from typing import TYPE_CHECKING
 from ._lazy import lazy_exports
 
 if TYPE_CHECKING:
-    from .api import image_density, sample
-    from .convert import as_surface
+    from .api import as_surface, image_density, sample
     from .mesh.surface import Surface, make_surface, planar_rectangle, unit_square
     from .sampler import FAST_CONFIG, SamplerConfig, SampleResult
     from .transport.classes import ClassSpec, class_spec
@@ -28,7 +27,7 @@ __getattr__, __dir__ = lazy_exports(
     {
         "sample": ".api",
         "image_density": ".api",
-        "as_surface": ".convert",
+        "as_surface": ".api",
         "ClassSpec": ".transport.classes",
         "class_spec": ".transport.classes",
         "SamplerConfig": ".sampler",

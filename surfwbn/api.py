@@ -11,14 +11,17 @@ from pathlib import Path
 import numpy as np
 
 from ._validate import random_generator
-from .convert import as_surface
-from .io import read_image
+from .convert import as_surface as convert_to_surface
+from .exchange.images import read_image
+from .exchange.meshes import load_surface
+from .mesh.surface import Surface
+from .pointcloud import PointSurface
 from .progress import IterationBar, stage, stage_lines
 from .sampler import QUALITIES, SamplerConfig, SampleResult, SamplerState, SeedLike, sample_surface
 from .transport.classes import ClassSpec, PointMeasures, class_spec
 from .transport.density import DensityLike, darkness_density
 
-__all__ = ["sample", "image_density"]
+__all__ = ["sample", "as_surface", "image_density"]
 
 
 def sample(
@@ -47,7 +50,7 @@ def sample(
         STL, OFF, GLB) or a point cloud file (PLY or OBJ without faces, PCD, XYZ); a
         trimesh, Open3D (legacy or tensor) or PyVista mesh or point cloud; a pair ``(V, F)``
         of vertices and integer faces or ``(points, normals)``; an (n, 3) array of points or
-        an (n, 6) one of points and normals. See :func:`surfwbn.convert.as_surface`.
+        an (n, 6) one of points and normals. See :func:`as_surface`.
     n : int, sequence of int or ClassSpec
         Number of samples, or samples per class: each class and the union of the
         combined classes are blue noise at once (Qin et al. 2017, Section 3.2). A
@@ -129,6 +132,36 @@ def sample(
             surface, spec, config, density=density, targets=targets, seed=seed, callback=_chain(bar, callback)
         )
     return result if source is None else dataclasses.replace(result, source=source)
+
+
+def as_surface(source: object, *, points: bool = False) -> Surface | PointSurface:
+    """Any surface :func:`sample` takes, as a :class:`~surfwbn.mesh.surface.Surface` or a
+    :class:`~surfwbn.pointcloud.PointSurface`.
+
+    Parameters
+    ----------
+    source : path, Surface, PointSurface, mesh or point cloud object, or arrays
+        A path (str or path-like) is read by :func:`surfwbn.exchange.load_surface`; anything
+        else is converted by :func:`surfwbn.convert.as_surface` (trimesh, Open3D and PyVista
+        objects, ``(V, F)`` and ``(points, normals)`` pairs, (n, 3) and (n, 6) arrays).
+    points : bool
+        Take a mesh as a point cloud: its vertices, with the area-weighted normals of the
+        faces around them.
+
+    Returns
+    -------
+    Surface or PointSurface
+
+    Raises
+    ------
+    TypeError
+        If ``source`` is of none of the accepted types (the message lists them).
+    ValueError, FileNotFoundError, PermissionError
+        A file that cannot be read, or a mesh or points that fail the builders' checks.
+    """
+    if isinstance(source, (str, os.PathLike)):
+        return load_surface(source, points=points)
+    return convert_to_surface(source, points=points)
 
 
 def _chain(bar: IterationBar, callback: Callable[[SamplerState], None] | None):

@@ -1,4 +1,4 @@
-"""Surfaces from whatever a user holds: a file, a mesh or point cloud of another library, arrays.
+"""Surfaces from whatever a user holds in memory: a mesh or point cloud of another library, arrays.
 
 :func:`as_surface` turns any accepted object into a :class:`~surfwbn.surface.Surface` (a
 triangle mesh) or a :class:`~surfwbn.pointcloud.PointSurface` (a point cloud) through the
@@ -9,9 +9,9 @@ The other way, :func:`samples_to_trimesh`, :func:`samples_to_open3d` and
 :func:`samples_to_pyvista` (``SampleResult.to_trimesh()`` and so on) hand samples to those
 libraries, with their normals, classes (also as colours, :data:`CLASS_COLOURS`) and faces.
 
-Accepted inputs:
+Accepted inputs (:func:`surfwbn.as_surface` and :func:`surfwbn.sample` take a path too, read
+by :func:`surfwbn.exchange.load_surface`):
 
-- a path (str or path-like): read by :func:`surfwbn.io.load_surface`;
 - a ``Surface`` or ``PointSurface``: returned as it is;
 - ``trimesh.Trimesh``, ``trimesh.PointCloud``, ``trimesh.Scene`` (its geometry merged);
 - Open3D ``TriangleMesh`` and ``PointCloud``, legacy (``open3d.geometry``) or tensor
@@ -33,16 +33,19 @@ unless such an object is passed.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from .mesh.surface import Surface, make_surface
+from .mesh.surface import Surface, make_surface, vertex_normals
 from .pointcloud import PointSurface, make_point_surface
 
 __all__ = [
     "as_surface",
     "ACCEPTED",
+    "ply_vertex_properties",
+    "ply_normals",
     "CLASS_COLOURS",
     "class_colours",
     "samples_to_trimesh",
@@ -82,11 +85,11 @@ def as_surface(obj: Any, *, points: bool = False) -> Surface | PointSurface:
 
     Parameters
     ----------
-    obj : path, Surface, PointSurface, trimesh, open3d or pyvista object, pair or array
+    obj : Surface, PointSurface, trimesh, open3d or pyvista object, pair or array
         See the module docstring for the full list and how pairs and arrays are read.
     points : bool
         Take a mesh as a point cloud: its vertices, with the area-weighted normals of the
-        faces around them (as :func:`surfwbn.io.load_surface` does with ``points=True``).
+        faces around them (as :func:`surfwbn.exchange.load_surface` does with ``points=True``).
 
     Returns
     -------
@@ -95,7 +98,7 @@ def as_surface(obj: Any, *, points: bool = False) -> Surface | PointSurface:
     Raises
     ------
     TypeError
-        If ``obj`` is of none of the accepted types (the message lists them).
+        If ``obj`` is of none of the accepted types (the message lists them), or a path.
     ValueError
         If the mesh or points fail the builders' checks (shapes, NaN, zero area, ...).
 
@@ -107,9 +110,10 @@ def as_surface(obj: Any, *, points: bool = False) -> Surface | PointSurface:
     0.5
     """
     if isinstance(obj, (str, os.PathLike)):
-        from .io import load_surface
-
-        return load_surface(obj, points=points)
+        raise TypeError(
+            f"as_surface takes objects, not the path {obj}: read a file with "
+            "surfwbn.exchange.load_surface, or give it to surfwbn.as_surface or surfwbn.sample"
+        )
     if isinstance(obj, (Surface, PointSurface)):
         return _as_points(obj) if points and isinstance(obj, Surface) else obj
     library = _library_of(obj)
@@ -135,9 +139,7 @@ def _library_of(obj: object) -> str | None:
 
 def _as_points(surface: Surface) -> PointSurface:
     # a mesh's distinct vertices with the area-weighted normals of the faces around them
-    from .io import _vertex_normals
-
-    positions, normals = _vertex_normals(surface)
+    positions, normals = vertex_normals(surface)
     return make_point_surface(positions, normals)
 
 
@@ -190,8 +192,6 @@ def _from_trimesh(obj: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray |
         return vertices, np.asarray(faces), None
     normals = getattr(obj, "metadata", {}).get("normals")  # as samples_to_trimesh keeps them
     if normals is None:
-        from .io import ply_normals
-
         normals = ply_normals(obj)
     return vertices, None, None if normals is None else np.asarray(normals, dtype=np.float64)
 
@@ -242,6 +242,28 @@ def _from_pyvista(obj: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray |
 
 
 _READERS = {"trimesh": _from_trimesh, "open3d": _from_open3d, "pyvista": _from_pyvista}
+
+
+def ply_vertex_properties(loaded: object) -> dict[str, np.ndarray] | None:
+    """The per-vertex properties of a PLY file as trimesh read it (``x``, ``nx``, ``class``, ...).
+
+    trimesh keeps them in ``metadata['_ply_raw']``: a structured array for a binary file, a
+    dict of arrays for an ASCII one. None where the object came from no PLY file.
+    """
+    vertex = getattr(loaded, "metadata", {}).get("_ply_raw", {}).get("vertex", {}).get("data")
+    if vertex is None:
+        return None
+    if isinstance(vertex, Mapping):  # ASCII PLY: one array per property
+        return {name: np.asarray(values).ravel() for name, values in vertex.items()}
+    return {name: np.asarray(vertex[name]).ravel() for name in vertex.dtype.names}
+
+
+def ply_normals(loaded: object) -> np.ndarray | None:
+    """The (n, 3) vertex normals a PLY file holds (``nx ny nz``), or None."""
+    properties = ply_vertex_properties(loaded)
+    if properties is None or not {"nx", "ny", "nz"} <= set(properties):
+        return None
+    return np.column_stack([properties[f"n{a}"].astype(np.float64) for a in "xyz"])
 
 
 def class_colours(classes: np.ndarray) -> np.ndarray:

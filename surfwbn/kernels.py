@@ -73,7 +73,7 @@ def warm_up() -> dict[str, int]:
     if not _numba.AVAILABLE:
         return {}
     from .api import sample
-    from .io import bundled_mesh_path, load_surface
+    from .exchange.meshes import bundled_mesh_path, load_surface
     from .mesh.surface import unit_square
     from .pointcloud import make_point_surface
     from .transport import cost

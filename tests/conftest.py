@@ -22,14 +22,14 @@ def shared_mesh(name: str) -> Path:
 
 @pytest.fixture(scope="session")
 def bunny():
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
 
     return load_surface(shared_mesh("stanford-bunny.obj"))
 
 
 @pytest.fixture(scope="session")
 def spot():
-    from surfwbn.io import bundled_mesh_path, load_surface
+    from surfwbn.exchange import bundled_mesh_path, load_surface
 
     return load_surface(bundled_mesh_path())
 

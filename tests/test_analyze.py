@@ -9,7 +9,7 @@ import pytest
 
 from surfwbn.analysis import dart_throwing, hex_spacing, random_on_surface
 from surfwbn.cli import main
-from surfwbn.io import save_samples
+from surfwbn.exchange import save_samples
 
 
 def _flat(points_2d):
@@ -73,7 +73,7 @@ def test_classes_give_one_set_each_and_the_union(tmp_path):
 
 
 def test_third_party_ply_on_a_mesh_and_side_by_side_plot(sphere_mesh, square_file, tmp_path, capsys):
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
 
     surface = load_surface(sphere_mesh)
     points, _ = random_on_surface(surface, 400, seed=0)
@@ -134,7 +134,7 @@ def test_bad_input_one_line_errors_and_nothing_written(tmp_path, capsys, sphere_
 
 
 def test_samples_slightly_off_the_mesh_warn_with_the_distance(sphere_mesh, tmp_path, capsys):
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
 
     surface = load_surface(sphere_mesh)
     points, face = random_on_surface(surface, 300, seed=2)
@@ -159,7 +159,7 @@ def test_usage_errors_exit_2(capsys):
 
 
 def test_text_readers_take_headers_positions_and_two_columns(tmp_path):
-    from surfwbn.io import load_samples
+    from surfwbn.exchange import load_samples
 
     named = tmp_path / "named.csv"
     named.write_text("class,y,x\n1,0.2,0.1\n0,0.4,0.3\n1,0.6,0.5\n")
@@ -198,7 +198,7 @@ def test_adaptive_dda_from_the_command_line(tmp_path):
 def test_png_pictures_one_per_sample_file(sphere_mesh, tmp_path, capsys):
     # the samples drawn on their surface: the picture's pixels change where the classes
     # are (two colours), one file per sample file, named after it
-    from surfwbn.io import read_image
+    from surfwbn.exchange import read_image
 
     rng = np.random.default_rng(0)
     points = rng.normal(size=(400, 3))

@@ -36,7 +36,7 @@ from surfwbn.batch import (  # noqa: E402
     write_manifest,
 )
 from surfwbn.cli import main  # noqa: E402
-from surfwbn.io import load_samples, load_surface  # noqa: E402
+from surfwbn.exchange import load_samples, load_surface  # noqa: E402
 
 from .conftest import SHARED_MESHES, distance_to_mesh  # noqa: E402
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from surfwbn.cli import main
-from surfwbn.io import load_samples
+from surfwbn.exchange import load_samples
 
 
 def test_sample_square_writes_exact_count_and_picture(tmp_path, capsys):
@@ -173,7 +173,7 @@ def test_bad_class_arguments(tmp_path, capsys, args, message):
 @pytest.fixture(scope="module")
 def cloud_file(tmp_path_factory):
     from data_gen.scans import make_scan, write_scan
-    from surfwbn.io import bundled_mesh_path, load_surface
+    from surfwbn.exchange import bundled_mesh_path, load_surface
 
     spot = load_surface(bundled_mesh_path())
     path = tmp_path_factory.mktemp("cloud") / "scan.ply"

@@ -13,7 +13,7 @@ import pytest
 
 import surfwbn
 from surfwbn.convert import CLASS_COLOURS, as_surface
-from surfwbn.io import load_samples, load_surface
+from surfwbn.exchange import load_samples, load_surface
 from surfwbn.mesh.surface import Surface
 from surfwbn.pointcloud import PointSurface
 
@@ -204,8 +204,8 @@ def test_bad_meshes_get_the_builders_errors():
 
 def test_a_path_imports_no_heavy_library(mesh_path):
     code = (
-        "import sys; import surfwbn.api; from surfwbn.convert import as_surface; "
-        f"as_surface({str(mesh_path)!r}); "
+        "import sys; import surfwbn; "
+        f"surfwbn.as_surface({str(mesh_path)!r}); "
         "print(sorted(m for m in ('open3d', 'pyvista', 'vtk') if m in sys.modules))"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -328,7 +328,7 @@ def test_files_read_by_pyvista(two_classes, tmp_path):
 
 def test_settings_with_dashes_survive_the_vtp_comment(tmp_path):
     pytest.importorskip("pyvista")
-    from surfwbn.io import save_samples
+    from surfwbn.exchange import save_samples
 
     points = np.random.default_rng(0).random((4, 3))
     path = save_samples(tmp_path / "s.vtp", points, points, settings={"note": "a--b-->c"})

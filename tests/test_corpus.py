@@ -11,7 +11,7 @@ import pytest
 import surfwbn
 from data_gen.shared import corpus_dir
 from surfwbn.analysis import capacity_stats, spacing_stats
-from surfwbn.io import load_surface
+from surfwbn.exchange import load_surface
 from surfwbn.mesh.surface import refine
 
 N = 3000

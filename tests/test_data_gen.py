@@ -3,7 +3,7 @@ import pytest
 import trimesh
 
 from data_gen import meshes
-from surfwbn.io import load_surface, load_vertex_attribute
+from surfwbn.exchange import load_surface, load_vertex_attribute
 
 
 @pytest.mark.parametrize(

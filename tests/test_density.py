@@ -109,7 +109,7 @@ def test_density_from_a_ply_vertex_property(tmp_path, capsys):
     import trimesh
     from trimesh.exchange.ply import export_ply
 
-    from surfwbn.io import load_samples, load_vertex_attribute
+    from surfwbn.exchange import load_samples, load_vertex_attribute
 
     mesh = trimesh.creation.icosphere(subdivisions=3)
     mesh.vertex_attributes["weight"] = np.where(mesh.vertices[:, 2] > 0, 3.0, 1.0)

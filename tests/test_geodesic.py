@@ -8,7 +8,7 @@ import surfwbn
 from data_gen.meshes import folded_sheet, ramp_square, sphere
 from surfwbn.analysis import hex_spacing, spacing_stats
 from surfwbn.cli import main
-from surfwbn.io import load_samples
+from surfwbn.exchange import load_samples
 from surfwbn.mesh.surface import make_surface
 from surfwbn.sampler import SamplerConfig, prepare
 from surfwbn.transport.cost import euclidean_cost, neighbour_table

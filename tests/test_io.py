@@ -3,7 +3,7 @@ import json
 import numpy as np
 import pytest
 
-from surfwbn.io import check_output_path, load_samples, load_surface, save_samples
+from surfwbn.exchange import check_output_path, load_samples, load_surface, save_samples
 
 
 @pytest.fixture()
@@ -146,7 +146,7 @@ def _sphere(n, seed=0):
 def test_point_clouds_load_in_every_format(tmp_path):
     import open3d as o3d
 
-    from surfwbn.io import save_samples
+    from surfwbn.exchange import save_samples
     from surfwbn.pointcloud import PointSurface
 
     points = _sphere(800)
@@ -167,7 +167,7 @@ def test_point_clouds_load_in_every_format(tmp_path):
 
 
 def test_points_flag_reads_a_mesh_as_its_vertices(spot):
-    from surfwbn.io import bundled_mesh_path
+    from surfwbn.exchange import bundled_mesh_path
 
     surface = load_surface(bundled_mesh_path(), points=True)
     # one point per distinct vertex position (copies along seams merged)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from surfwbn.cli import main
+from surfwbn.exchange import load_samples
 from surfwbn.exchange.atomic import TEMP_PREFIX, OutputSet, atomic_write, check_destination, outputs
-from surfwbn.io import load_samples
 
 # tests may run as root, whom a read-only folder does not stop: these paths stop anyone
 BLOCKED = {
@@ -138,46 +138,56 @@ COMMANDS = {
         ["stipple", "image.png", "-n", "20", "-o", "dots.svg"],
         "--png",
         "x.png",
-        ["surfwbn.io.read_image"],
+        ["surfwbn.exchange.images.read_image"],
     ),
     "stipple points": (
         ["stipple", "image.png", "-n", "20", "-o", "dots.svg"],
         "--points",
         "x.npz",
-        ["surfwbn.io.read_image"],
+        ["surfwbn.exchange.images.read_image"],
     ),
-    "stipple output": (["stipple", "image.png", "-n", "20"], "-o", "x.svg", ["surfwbn.io.read_image"]),
+    "stipple output": (
+        ["stipple", "image.png", "-n", "20"],
+        "-o",
+        "x.svg",
+        ["surfwbn.exchange.images.read_image"],
+    ),
     "reconstruct": (
         ["reconstruct", "scan.xyz", "-n", "20", "-o", "mesh.ply"],
         "--keep-samples",
         "x.npz",
-        ["surfwbn.io.load_surface"],
+        ["surfwbn.exchange.meshes.load_surface"],
     ),
     "place png": (
         ["place", "mesh.obj", "--classes", "5,5", "-o", "place.npz"],
         "--png",
         "x.png",
-        ["surfwbn.io.load_surface"],
+        ["surfwbn.exchange.meshes.load_surface"],
     ),
     "place scene": (
         ["place", "mesh.obj", "--classes", "5", "-o", "place.npz", "--instances", "mesh.obj"],
         "--out-scene",
         "x.ply",
-        ["surfwbn.io.load_surface"],
+        ["surfwbn.exchange.meshes.load_surface"],
     ),
     "abstract": (
         ["abstract", "points.csv", "--label-column", "c", "-o", "reps.csv"],
         "--png",
         "x.png",
-        ["surfwbn.io.load_scatter_csv"],
+        ["surfwbn.exchange.scatter.load_scatter_csv"],
     ),
     "analyze plot": (
         ["analyze", "samples.npz", "--square", "--json", "stats.json"],
         "--plot",
         "x.png",
-        ["surfwbn.io.load_samples"],
+        ["surfwbn.exchange.samples.load_samples"],
     ),
-    "analyze json": (["analyze", "samples.npz", "--square"], "--json", "x.json", ["surfwbn.io.load_samples"]),
+    "analyze json": (
+        ["analyze", "samples.npz", "--square"],
+        "--json",
+        "x.json",
+        ["surfwbn.exchange.samples.load_samples"],
+    ),
 }
 
 
@@ -195,7 +205,7 @@ def test_an_unwritable_output_stops_the_command_before_any_work(tmp, capsys, mon
 def test_view_screenshot_into_a_blocked_folder_fails_before_sampling(tmp, capsys, monkeypatch):
     pytest.importorskip("pyvista")
     pytest.importorskip("surfwbn_viewer")
-    _forbid(monkeypatch, "surfwbn.io.load_surface")
+    _forbid(monkeypatch, "surfwbn.exchange.meshes.load_surface")
     for blocked in (Path("/proc/x.png"), tmp / "FILE" / "x.png"):
         _fails_with_one_line(capsys, ["view", "--square", "--screenshot", str(blocked)], blocked.parent)
     assert _entries(tmp) == []

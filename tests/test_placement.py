@@ -12,7 +12,7 @@ from surfwbn.apps.placement import (
     separate_objects,
 )
 from surfwbn.cli import main
-from surfwbn.io import bundled_mesh_path, load_surface
+from surfwbn.exchange import bundled_mesh_path, load_surface
 from surfwbn.mesh.surface import unit_square
 from surfwbn.sampler import SamplerConfig
 from tests.conftest import distance_to_mesh

@@ -9,7 +9,7 @@ import pytest
 
 import surfwbn
 from surfwbn.cli import COMMANDS, _build_parser, main
-from surfwbn.io import bundled_mesh_path
+from surfwbn.exchange import bundled_mesh_path
 from surfwbn.progress import LOGGER, IterationBar, stage, stage_lines
 
 # --- the stage records and their lines ---------------------------------------------------------
@@ -140,7 +140,7 @@ def _analyze_case(tmp_path):
 def _reconstruct_case(tmp_path):
     pytest.importorskip("open3d")
     from data_gen.scans import make_scan, write_scan
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
 
     spot = load_surface(bundled_mesh_path())
     scan = write_scan(tmp_path / "scan.ply", make_scan(spot.vertices, spot.faces, 2000, noise=0.005, seed=0))

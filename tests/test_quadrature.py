@@ -41,7 +41,7 @@ def test_several_components_get_mass_by_area():
 
 def test_even_in_space_on_an_uneven_triangulation():
     # cow: face areas span 50x; face centroids alone are badly uneven
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
 
     cow = load_surface(shared_mesh("cow.obj"))
     centroid_spacing = spacing_stats(cow.vertices[cow.faces].mean(axis=1), cow.area)

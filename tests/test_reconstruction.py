@@ -50,7 +50,7 @@ def test_bad_settings(options, message):
 @pytest.fixture(scope="module")
 def noisy_cloud(tmp_path_factory):
     from data_gen.scans import make_scan, write_scan
-    from surfwbn.io import bundled_mesh_path, load_surface
+    from surfwbn.exchange import bundled_mesh_path, load_surface
 
     spot = load_surface(bundled_mesh_path())
     path = tmp_path_factory.mktemp("scan") / "noisy.ply"
@@ -58,7 +58,7 @@ def noisy_cloud(tmp_path_factory):
 
 
 def test_reconstruct_command_end_to_end(tmp_path, noisy_cloud, capsys):
-    from surfwbn.io import load_samples, load_surface
+    from surfwbn.exchange import load_samples, load_surface
 
     scan, spot = noisy_cloud
     out, kept = tmp_path / "mesh.ply", tmp_path / "samples.ply"
@@ -91,7 +91,7 @@ def test_reconstruct_command_end_to_end(tmp_path, noisy_cloud, capsys):
 
 @pytest.mark.slow
 def test_reconstruct_samples_a_mesh_first(tmp_path, capsys):
-    from surfwbn.io import bundled_mesh_path
+    from surfwbn.exchange import bundled_mesh_path
 
     out = tmp_path / "mesh.ply"
     assert main(["reconstruct", str(bundled_mesh_path()), "-n", "300", "-o", str(out), "--depth", "5"]) == 0

@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import surfwbn
-from surfwbn.io import bundled_mesh_path, load_surface
+from surfwbn.exchange import bundled_mesh_path, load_surface
 from surfwbn.mesh.surface import DEGENERATE_AREA, flipped_edges, make_surface, piece_count, refine
 from surfwbn.sampler import SamplerConfig, SamplingWarning, memory_estimate, preparation, prepare
 from surfwbn.sampler import memory as memory_module

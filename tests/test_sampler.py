@@ -133,7 +133,7 @@ _COARSE_TIPS = pytest.mark.xfail(
     ["spot.obj", "fandisk.obj", pytest.param("cow.obj", marks=_COARSE_TIPS)],
 )
 def test_quality_on_other_meshes(name):
-    from surfwbn.io import load_surface
+    from surfwbn.exchange import load_surface
 
     surface = load_surface(shared_mesh(name))
     _assert_surface_quality(surface, surfwbn.sample(surface, 5000, seed=0))

@@ -5,7 +5,7 @@ from data_gen.scans import main, make_scan, noise_level, read_scan, truth_path
 
 
 def _run(tmp_path, name, *extra):
-    from surfwbn.io import bundled_mesh_path
+    from surfwbn.exchange import bundled_mesh_path
 
     out = tmp_path / name
     args = [str(bundled_mesh_path()), "-n", "20000", "-o", str(out), *extra]
@@ -70,7 +70,7 @@ def test_density_ratio_and_holes(spot):
 
 
 def test_bad_arguments_write_nothing(tmp_path, capsys):
-    from surfwbn.io import bundled_mesh_path
+    from surfwbn.exchange import bundled_mesh_path
 
     mesh = str(bundled_mesh_path())
     assert main([mesh, "-n", "100", "-o", str(tmp_path / "scan.xyz")]) == 1

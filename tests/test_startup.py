@@ -60,7 +60,7 @@ def test_lazy_names_resolve_to_their_definitions():
     namespace: dict = {}
     exec("from surfwbn import *", namespace)
     assert set(surfwbn.__all__) <= set(namespace)
-    assert surfwbn.io.load_surface is not None  # a submodule, imported on first use
+    assert surfwbn.exchange.load_surface is surfwbn.exchange.meshes.load_surface  # imported on first use
     with pytest.raises(AttributeError, match="has no attribute 'no_such_name'"):
         surfwbn.no_such_name  # noqa: B018
 

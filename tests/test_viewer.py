@@ -15,7 +15,7 @@ from surfwbn_viewer.window import CLASS_COLOURS, KEYS, display_available
 
 import surfwbn
 from surfwbn.cli import main
-from surfwbn.io import load_samples
+from surfwbn.exchange import load_samples
 from surfwbn.sampler import SamplerConfig, initial_state, prepare, step
 
 from .conftest import distance_to_mesh

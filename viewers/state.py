@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from surfwbn.analysis import captured_areas, spacing_stats
-from surfwbn.io import save_samples
+from surfwbn.exchange import save_samples
 from surfwbn.mesh.surface import RefinedSurface, Surface, refine
 from surfwbn.sampler import (
     SURFACE_EPS,

@@ -110,7 +110,7 @@ def make_domain(surface: object, n: int, *, square: bool = False) -> Domain:
     Parameters
     ----------
     surface : Surface, path, or a trimesh, Open3D or PyVista mesh, or a (V, F) pair
-        A triangle mesh in any form :func:`surfwbn.convert.as_surface` takes.
+        A triangle mesh: a file, or any object :func:`surfwbn.convert.as_surface` takes.
     n : int
         Largest number of samples to be analysed on it (sets the refinement).
     square : bool
@@ -121,9 +121,12 @@ def make_domain(surface: object, n: int, *, square: bool = False) -> Domain:
     TypeError
         If ``surface`` is not a mesh (the analysis measures cells on triangles).
     """
-    from ..convert import as_surface
+    import os
 
-    surface = as_surface(surface)
+    from ..convert import as_surface
+    from ..exchange.meshes import load_surface
+
+    surface = load_surface(surface) if isinstance(surface, (str, os.PathLike)) else as_surface(surface)
     if not isinstance(surface, Surface):
         raise TypeError("make_domain needs a triangle mesh, got a point cloud")
     d_hex = hex_spacing(surface.area, n)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..exchange.atomic import check_destination
-from ..io import save_samples
+from ..exchange.samples import save_samples
 from .client import dask_client
 from .lock import output_folder
 from .manifest import (

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..analysis import spacing_stats
 from ..api import sample
-from ..io import load_surface, load_vertex_density
+from ..exchange.meshes import load_surface, load_vertex_density
 from ..mesh.surface import Surface
 from .settings import BatchSettings
 

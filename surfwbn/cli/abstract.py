@@ -44,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
 
     from ..apps.abstract import ABSTRACTION_CONFIG, abstract_scatter, representative_counts
     from ..exchange.atomic import outputs
-    from ..io import check_suffix, load_scatter_csv, save_scatter_csv
+    from ..exchange.paths import check_suffix
+    from ..exchange.scatter import load_scatter_csv, save_scatter_csv
     from ..plotting import render_abstraction_png
 
     output = check_suffix(args.output, (".csv",), "output")

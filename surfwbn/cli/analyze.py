@@ -63,7 +63,7 @@ def _check_output(path: Path | None, suffix: str, flag: str) -> None:
 
 
 def _surface_for(path: Path, settings: dict, args, cache: dict):
-    from ..io import load_surface
+    from ..exchange.meshes import load_surface
     from ..mesh.surface import unit_square
 
     if args.square:
@@ -87,7 +87,7 @@ def _load(path: Path):
     import numpy as np
 
     from .._validate import points_array
-    from ..io import load_samples
+    from ..exchange.samples import load_samples
 
     samples = load_samples(path)
     try:

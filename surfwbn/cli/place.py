@@ -54,7 +54,9 @@ def run(args: argparse.Namespace) -> int:
 
     from ..apps.placement import instance_geometry, place_objects
     from ..exchange.atomic import outputs
-    from ..io import check_suffix, load_surface, save_arrays, save_mesh
+    from ..exchange.meshes import load_surface, save_mesh
+    from ..exchange.paths import check_suffix
+    from ..exchange.samples import save_arrays
 
     output = check_suffix(args.output, (".npz",), "output")
     png = check_png(args.png)

@@ -53,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
 
     from ..apps.reconstruction import poisson_reconstruct
     from ..exchange.atomic import outputs
-    from ..io import check_mesh_output_path, check_output_path, load_surface, save_mesh, save_samples
+    from ..exchange.meshes import check_mesh_output_path, load_surface, save_mesh
+    from ..exchange.samples import check_output_path, save_samples
     from ..pointcloud import PointSurface, make_point_surface
     from ..sampler import sample_surface
 

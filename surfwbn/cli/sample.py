@@ -148,7 +148,7 @@ def _config_from(args: argparse.Namespace):
 def _density_from(args: argparse.Namespace, n_classes: int):
     """The target density the options ask for, or None for uniform."""
     from ..api import image_density
-    from ..io import load_vertex_density
+    from ..exchange.meshes import load_vertex_density
 
     if args.density is not None and args.density_image is not None:
         raise ValueError("give either --density or --density-image, not both")
@@ -163,7 +163,7 @@ def _density_from(args: argparse.Namespace, n_classes: int):
 
 def _surface_from(args: argparse.Namespace):
     """The surface to sample and its name for the summary: the square, the mesh or the bundled one."""
-    from ..io import bundled_mesh_path, load_surface
+    from ..exchange.meshes import bundled_mesh_path, load_surface
     from ..mesh.surface import unit_square
     from ..pointcloud import PointSurface
 
@@ -187,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn sample``; returns the exit status."""
     from ..api import sample
     from ..exchange.atomic import outputs
-    from ..io import check_output_path, save_samples
+    from ..exchange.samples import check_output_path, save_samples
     from ..transport.classes import class_spec
 
     if args.square and args.mesh is not None:

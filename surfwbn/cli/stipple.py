@@ -48,7 +48,9 @@ def run(args: argparse.Namespace) -> int:
 
     from ..apps.stipple import stipple_image
     from ..exchange.atomic import outputs
-    from ..io import check_suffix, read_image, save_arrays
+    from ..exchange.images import read_image
+    from ..exchange.paths import check_suffix
+    from ..exchange.samples import save_arrays
     from ..plotting import render_stippling_png, write_stippling_svg
 
     output = check_suffix(args.output, (".svg",), "output")

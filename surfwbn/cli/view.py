@@ -80,7 +80,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn view``; returns the exit status."""
     from ..exchange.atomic import outputs
-    from ..io import bundled_mesh_path, check_output_path, load_surface
+    from ..exchange.meshes import bundled_mesh_path, load_surface
+    from ..exchange.samples import check_output_path
     from ..mesh.surface import unit_square
 
     if args.square and args.mesh is not None:

@@ -21,6 +21,7 @@ __all__ = [
     "refine",
     "piece_count",
     "principal_frame",
+    "vertex_normals",
 ]
 
 
@@ -524,3 +525,26 @@ def principal_frame(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray
     if np.linalg.det(axes) < 0:
         axes[2] *= -1
     return origin, axes
+
+
+def vertex_normals(surface: Surface) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct vertex positions the faces use, with the area-weighted normals of the faces around them.
+
+    Copies of a vertex along a seam are merged: a mesh as a point cloud of its vertices.
+
+    Parameters
+    ----------
+    surface : Surface
+
+    Returns
+    -------
+    positions : (n, 3) float array
+    normals : (n, 3) float array
+        Sums of the face normals around each position weighted by the faces' areas (not
+        normalised).
+    """
+    positions, slot = np.unique(surface.vertices[surface.faces.ravel()], axis=0, return_inverse=True)
+    weighted = np.repeat(surface.face_normals * surface.face_areas[:, None], 3, axis=0)
+    sums = np.zeros_like(positions)
+    np.add.at(sums, slot.ravel(), weighted)
+    return positions, sums

@@ -313,7 +313,7 @@ class SampleResult:
         ``.ply``, ``.xyz``, ``.csv``, ``.pcd``, ``.vtp``. Classes are written with several
         classes, where the format keeps them (not ``.xyz``).
         """
-        from ..io import save_samples
+        from ..exchange.samples import save_samples
 
         classes = self.classes if self.spec.n_classes > 1 else None
         return save_samples(
