@@ -7,7 +7,8 @@ one validating builder of each, :func:`~surfwbn.surface.make_surface` and
 
 The other way, :func:`samples_to_trimesh`, :func:`samples_to_open3d` and
 :func:`samples_to_pyvista` (``SampleResult.to_trimesh()`` and so on) hand samples to those
-libraries, with their normals, classes (also as colours, :data:`CLASS_COLOURS`) and faces.
+libraries, with their normals, classes (also as colours,
+:data:`surfwbn.render.palette.CLASS_COLOURS`) and faces.
 
 Accepted inputs (:func:`surfwbn.as_surface` and :func:`surfwbn.sample` take a path too, read
 by :func:`surfwbn.exchange.load_surface`):
@@ -40,36 +41,17 @@ import numpy as np
 
 from .mesh.surface import Surface, make_surface, vertex_normals
 from .pointcloud import PointSurface, make_point_surface
+from .render.palette import class_colours
 
 __all__ = [
     "as_surface",
     "ACCEPTED",
     "ply_vertex_properties",
     "ply_normals",
-    "CLASS_COLOURS",
-    "class_colours",
     "samples_to_trimesh",
     "samples_to_open3d",
     "samples_to_pyvista",
 ]
-
-#: RGB colour (0-255) of each class in exported point clouds: matplotlib's ``tab10``, class c
-#: taking colour c mod 10 (blue, orange, green, red, purple, brown, pink, grey, olive, cyan).
-CLASS_COLOURS = np.array(
-    [
-        [31, 119, 180],
-        [255, 127, 14],
-        [44, 160, 44],
-        [214, 39, 40],
-        [148, 103, 189],
-        [140, 86, 75],
-        [227, 119, 194],
-        [127, 127, 127],
-        [188, 189, 34],
-        [23, 190, 207],
-    ],
-    dtype=np.uint8,
-)
 
 #: What :func:`as_surface` accepts, as its TypeError lists it.
 ACCEPTED = (
@@ -266,11 +248,6 @@ def ply_normals(loaded: object) -> np.ndarray | None:
     return np.column_stack([properties[f"n{a}"].astype(np.float64) for a in "xyz"])
 
 
-def class_colours(classes: np.ndarray) -> np.ndarray:
-    """The (n, 3) uint8 RGB colour of each sample's class (:data:`CLASS_COLOURS`)."""
-    return CLASS_COLOURS[np.asarray(classes, dtype=np.int64) % len(CLASS_COLOURS)]
-
-
 def samples_to_trimesh(result: Any) -> Any:
     """Samples as a ``trimesh.PointCloud``, their class as its colour.
 
@@ -281,8 +258,9 @@ def samples_to_trimesh(result: Any) -> Any:
     Returns
     -------
     trimesh.PointCloud
-        Vertex colours from :data:`CLASS_COLOURS`; ``metadata`` holds ``normals`` (n, 3),
-        ``classes`` (n,), ``face_index`` (n,) and ``settings`` (a dict).
+        Vertex colours from :data:`~surfwbn.render.palette.CLASS_COLOURS`; ``metadata``
+        holds ``normals`` (n, 3), ``classes`` (n,), ``face_index`` (n,) and ``settings``
+        (a dict).
     """
     import trimesh
 
@@ -306,7 +284,8 @@ def samples_to_open3d(result: Any, *, tensor: bool = False) -> Any:
         A tensor ``open3d.t.geometry.PointCloud`` (float64 ``positions`` and ``normals``,
         ``colors`` in [0, 1], and int32 (n, 1) attributes ``class`` and ``face_index``)
         instead of a legacy ``open3d.geometry.PointCloud``, which holds only points,
-        normals and colours, so its classes are the colours of :data:`CLASS_COLOURS`.
+        normals and colours, so its classes are the colours of
+        :data:`~surfwbn.render.palette.CLASS_COLOURS`.
 
     Returns
     -------

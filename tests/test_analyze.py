@@ -213,7 +213,7 @@ def test_png_pictures_one_per_sample_file(sphere_mesh, tmp_path, capsys):
     double = read_image(tmp_path / "pic_two.png")
     assert single.shape == double.shape and single.ndim == 3
     # the second class's colour (shaded) appears only where there are two classes
-    from surfwbn.convert import CLASS_COLOURS
+    from surfwbn.render import CLASS_COLOURS
 
     def hue_share(image, colour):
         rgb = image[..., :3].reshape(-1, 3)

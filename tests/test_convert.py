@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 
 import surfwbn
-from surfwbn.convert import CLASS_COLOURS, as_surface
+from surfwbn.convert import as_surface
 from surfwbn.exchange import load_samples, load_surface
 from surfwbn.mesh.surface import Surface
 from surfwbn.pointcloud import PointSurface
+from surfwbn.render import CLASS_COLOURS
 
 SAMPLE = dict(seed=3, max_iter=3)
 

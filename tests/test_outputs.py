@@ -212,14 +212,14 @@ def test_view_screenshot_into_a_blocked_folder_fails_before_sampling(tmp, capsys
 
 
 def test_a_second_write_that_fails_after_the_work_leaves_no_first_output(tmp, capsys, monkeypatch):
-    import surfwbn.plotting
+    import surfwbn.render.figures
 
     def full_disk(path, *args, **kwargs):
         with atomic_write(path) as handle:
             handle.write(b"\x89PNG half")
             raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(surfwbn.plotting, "render_samples_png", full_disk)
+    monkeypatch.setattr(surfwbn.render.figures, "render_samples_png", full_disk)
     argv = ["sample", "--square", "-n", "12", "--max-iter", "2", "-q", "-o", "out.ply", "--png", "pic.png"]
     err = _fails_with_one_line(capsys, argv, "pic.png")
     assert "No space left on device" in err

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from surfwbn.cli import main
-from surfwbn.convert import CLASS_COLOURS
-from surfwbn.plotting import VIEWS, render_samples_png, view_camera
+from surfwbn.render import CLASS_COLOURS, VIEWS, render_samples_png, view_camera
 
 SIZE = (360, 270)
 
@@ -49,9 +48,10 @@ def samples(spot):
 def pyvista_renders(tmp_path_factory):
     """Skip unless pyvista renders off screen here (VTK with EGL, OSMesa or a display)."""
     pytest.importorskip("pyvista")
-    from surfwbn.plotting import _pyvista_image, _Scene, view_camera
+    from surfwbn.render.pyvista_renderer import pyvista_image
+    from surfwbn.render.scene import Scene
 
-    scene = _Scene(
+    scene = Scene(
         points=np.eye(3),
         colours=np.ones((3, 3)) * 0.5,
         radii=np.full(3, 0.1),
@@ -60,7 +60,7 @@ def pyvista_renders(tmp_path_factory):
         faces=None,
         cloud=None,
     )
-    image = _pyvista_image(scene, view_camera("front", np.zeros(3), np.ones(3)), (64, 64), required=False)
+    image = pyvista_image(scene, view_camera("front", np.zeros(3), np.ones(3)), (64, 64), required=False)
     if image is None:
         pytest.skip("pyvista cannot render off screen here")
 

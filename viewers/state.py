@@ -107,7 +107,7 @@ class Display:
     side_by_side : bool
         Open3D's Poisson-disk samples at the same n next to the surfwbn samples.
     view : str
-        The side a reset camera shows, one of :data:`surfwbn.plotting.VIEWS` (``auto``:
+        The side a reset camera shows, one of :data:`surfwbn.render.VIEWS` (``auto``:
         three-quarter from the larger face of the bounding box).
     """
 
@@ -118,7 +118,7 @@ class Display:
     view: str = "auto"
 
     def __post_init__(self) -> None:
-        from surfwbn.plotting import VIEWS
+        from surfwbn.render import VIEWS
 
         if self.view not in VIEWS:
             raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {self.view!r}")

@@ -15,9 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from surfwbn._geometry import hex_spacing
-from surfwbn.convert import CLASS_COLOURS
 from surfwbn.exchange.atomic import atomic_write
-from surfwbn.plotting import legend_entries, place_camera, quiet_vtk, sphere_mesh, view_camera
+from surfwbn.render import CLASS_COLOURS, legend_entries, place_camera, quiet_vtk, sphere_mesh, view_camera
 
 from . import state as controls
 from .state import ViewerState
@@ -183,7 +182,7 @@ def draw(
     plotter : pyvista.Plotter
     state : ViewerState
     reset_camera : bool
-        Frame the scene from ``state.display.view`` (:data:`surfwbn.plotting.VIEWS`),
+        Frame the scene from ``state.display.view`` (:data:`surfwbn.render.VIEWS`),
         orthographic and tight.
     caption : str, optional
         Text in the lower left corner instead of the status line.

@@ -204,7 +204,7 @@ def sampler_config(args: argparse.Namespace, base=None):
 
 
 def add_view_option(parser: argparse.ArgumentParser) -> None:
-    """Add ``--view``, the side a ``--png`` picture shows (:data:`surfwbn.plotting.VIEWS`)."""
+    """Add ``--view``, the side a ``--png`` picture shows (:data:`surfwbn.render.VIEWS`)."""
     from ..render.views import VIEWS
 
     parser.add_argument(
@@ -219,8 +219,9 @@ def add_view_option(parser: argparse.ArgumentParser) -> None:
 def samples_picture(png, name: str, points, normals, classes, surface, *, square: bool, view: str) -> None:
     """Write the ``--png`` picture of samples on their surface (a rendering stage), as
     ``sample`` and ``analyze`` draw them: coloured by class, titled ``<name>: <n> samples``."""
-    from ..plotting import render_samples_png, surface_geometry
     from ..progress import stage
+    from ..render.figures import render_samples_png
+    from ..render.scene import surface_geometry
 
     stage("rendering")(render_samples_png)(
         png,

@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from ..exchange.atomic import outputs
     from ..exchange.paths import check_suffix
     from ..exchange.scatter import load_scatter_csv, save_scatter_csv
-    from ..plotting import render_abstraction_png
+    from ..render.applications import render_abstraction_png
 
     output = check_suffix(args.output, (".csv",), "output")
     png = check_png(args.png)

@@ -251,7 +251,7 @@ def _analyze(args: argparse.Namespace, pictures: list[Path]) -> int:  # noqa: C9
         with atomic_write(args.json) as handle:
             handle.write(json.dumps(document, indent=1, allow_nan=False).encode())
     if args.plot is not None:
-        from ..plotting import render_analysis_png
+        from ..render.spectra import render_analysis_png
 
         panels = [
             (f"{path.name}: {result.name}", result) for path, _source, sets in results for result in sets

@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
             )
         save_arrays(output, arrays, settings)
         if png is not None:
-            from ..plotting import render_samples_png
+            from ..render.figures import render_samples_png
 
             stage("rendering")(render_samples_png)(
                 png,
@@ -150,6 +150,6 @@ def run(args: argparse.Namespace) -> int:
 def _palette(k: int):
     import numpy as np
 
-    from ..convert import class_colours
+    from ..render.palette import class_colours
 
     return class_colours(np.arange(k)) / 255.0

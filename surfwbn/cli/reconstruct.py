@@ -125,7 +125,7 @@ def _picture(png: Path, args: argparse.Namespace, mesh, result) -> None:
     """The reconstructed mesh shaded, with the samples on it where ``--png-samples`` asks."""
     import numpy as np
 
-    from ..plotting import render_samples_png
+    from ..render.figures import render_samples_png
 
     points = result.points if args.png_samples else np.empty((0, 3))
     what = f", {result.n} samples" if args.png_samples else ""

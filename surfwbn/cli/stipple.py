@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from ..exchange.images import read_image
     from ..exchange.paths import check_suffix
     from ..exchange.samples import save_arrays
-    from ..plotting import render_stippling_png, write_stippling_svg
+    from ..render.applications import render_stippling_png, write_stippling_svg
 
     output = check_suffix(args.output, (".svg",), "output")
     points_path = check_suffix(args.points or args.output.with_suffix(".npz"), (".npz",), "--points file")

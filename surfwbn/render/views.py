@@ -2,7 +2,7 @@
 
 __all__ = ["VIEWS"]
 
-#: The views of :func:`surfwbn.plotting.render_samples_png` (y up, as in OBJ files): ``front``
+#: The views of :func:`surfwbn.render.render_samples_png` (y up, as in OBJ files): ``front``
 #: looks along -z, ``back`` along +z, ``side`` along -x, ``top`` down -y; ``iso`` is the front
 #: turned 35 degrees about y and tilted 25 degrees down; ``auto`` (the default) is ``iso`` from
 #: the front or from the side, whichever face of the bounding box is larger.
