@@ -12,7 +12,8 @@ from surfwbn.exchange import load_samples
 from surfwbn.mesh.surface import make_surface
 from surfwbn.sampler import SamplerConfig, prepare
 from surfwbn.transport.cost import euclidean_cost, neighbour_table
-from surfwbn.transport.geodesic import geodesic_cost, geodesic_table, surface_graph
+from surfwbn.transport.geodesic import geodesic_table, surface_graph
+from surfwbn.transport.geodesic_cost import geodesic_cost
 from surfwbn.transport.quadrature import surface_quadrature
 
 

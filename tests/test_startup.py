@@ -74,11 +74,33 @@ def test_every_exported_name_of_a_lazy_package_resolves(package):
     assert len(set(module.__all__)) == len(module.__all__)
 
 
-def test_config_metrics_match_the_geodesic_module():
-    from surfwbn.sampler import config
-    from surfwbn.transport.geodesic import METRICS
+def test_each_metric_of_the_settings_is_a_cost_the_sampler_builds():
+    from surfwbn.sampler import prepare
+    from surfwbn.sampler.config import METRICS
 
-    assert config.METRICS == METRICS
+    cube = surfwbn.make_surface(
+        np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)]),
+        np.array(
+            [
+                [0, 2, 1],
+                [1, 2, 3],
+                [4, 5, 6],
+                [5, 7, 6],
+                [0, 1, 4],
+                [1, 5, 4],
+                [2, 6, 3],
+                [3, 6, 7],
+                [0, 4, 2],
+                [2, 4, 6],
+                [1, 3, 5],
+                [3, 7, 5],
+            ]
+        ),
+    )
+    assert METRICS == ("euclidean", "geodesic")
+    for metric in METRICS:
+        problem = prepare(cube, 60, surfwbn.SamplerConfig(metric=metric))
+        assert (problem.geodesic is not None) == (metric == "geodesic")
     with pytest.raises(ValueError, match="metric must be one of euclidean, geodesic"):
         surfwbn.SamplerConfig(metric="manhattan")
 

@@ -32,6 +32,7 @@ __all__ = [
     "ring_statistics",
     "PlaneSpectrum",
     "plane_spectrum",
+    "low_frequency_power",
 ]
 
 #: Bins per sqrt(N) of the PSA tool: its RDF and radial power use 100 sqrt(N) bins over
@@ -406,3 +407,37 @@ def plane_spectrum(points_2d: np.ndarray, *, image_frequency: float = 2.0) -> Pl
         periodogram_mean=mean,
         anisotropy_db=anisotropy,
     )
+
+
+def low_frequency_power(points_2d: np.ndarray, *, radius: float = 0.5) -> float:
+    """Mean periodogram of a point set in the unit square at low frequencies.
+
+    .. math::
+
+        P(k) = \\frac{1}{N} \\Big| \\sum_i e^{-2 \\pi i \\, k \\cdot x_i} \\Big|^2 ,
+        \\qquad 0 < |k| \\le \\text{radius} \\sqrt{N}, \\; k \\in \\mathbb{Z}^2 .
+
+    About 1 for uniform random points; blue noise has little power below its ring, so
+    well under 1.
+
+    Parameters
+    ----------
+    points_2d : (N, 2) float array
+        Points in [0, 1]^2.
+    radius : float
+        Frequency cut-off relative to sqrt(N) (the blue-noise ring sits near 1).
+
+    Returns
+    -------
+    float
+    """
+    points_2d = np.asarray(points_2d, dtype=np.float64)[:, :2]
+    n = len(points_2d)
+    limit = radius * np.sqrt(n)
+    span = np.arange(-int(limit), int(limit) + 1)
+    kx, ky = np.meshgrid(span, span)
+    keep = (kx**2 + ky**2 > 0) & (kx**2 + ky**2 <= limit**2)
+    waves = np.column_stack([kx[keep], ky[keep]])
+    phase = 2 * np.pi * points_2d @ waves.T
+    power = (np.cos(phase).sum(axis=0) ** 2 + np.sin(phase).sum(axis=0) ** 2) / n
+    return float(power.mean())

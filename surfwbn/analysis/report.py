@@ -18,6 +18,7 @@ from ..mesh.projection import SurfaceProjector, build_projector, project
 from ..mesh.surface import RefinedSurface, Surface, refine
 from ..progress import stage
 from .dda import DifferentialSpectrum, differential_spectrum
+from .order import orientational_order
 from .plane_spectrum import PlaneSpectrum, plane_spectrum
 from .spacing import (
     CapacityStats,
@@ -25,7 +26,6 @@ from .spacing import (
     capacity_stats,
     hex_spacing,
     interior_mask_square,
-    orientational_order,
     relative_radius,
     same_sheet_stats,
     spacing_stats,

@@ -13,8 +13,8 @@ if TYPE_CHECKING:
     from ..mesh.surface import Surface
     from ..pointcloud import PointSurface
 
-# The metrics of surfwbn.geodesic (which imports scipy's graph code): spelt out here so that
-# the settings load without it; tests check that the two agree.
+#: The distances a cost can measure: the straight line (with the crease correction), or
+#: along a mesh (surfwbn.transport.geodesic).
 METRICS = ("euclidean", "geodesic")
 
 __all__ = [

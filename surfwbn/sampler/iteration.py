@@ -14,7 +14,7 @@ from .._geometry import hex_spacing
 from ..mesh.features import project_onto_lines
 from ..mesh.projection import SurfaceProjector, candidate_faces, project
 from ..transport.cost import NeighbourTable, crease_corrected_cost, euclidean_cost, refreshed_table
-from ..transport.geodesic import geodesic_cost, pairs_apart, tangent_pull
+from ..transport.geodesic_cost import geodesic_cost, pairs_apart, tangent_pull
 from ..transport.separation import separate
 from ..transport.sinkhorn import sinkhorn
 from .config import SamplerConfig
