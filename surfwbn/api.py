@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ._validate import random_generator
 from .convert import as_surface as convert_to_surface
 from .exchange.images import read_image
 from .exchange.meshes import load_surface
@@ -36,6 +35,7 @@ def sample(
     config: SamplerConfig | None = None,
     quality: str | None = None,
     seed: SeedLike = 0,
+    points: bool = False,
     callback: Callable[[SamplerState], None] | None = None,
     progress: bool = False,
     **settings: float | int,
@@ -80,6 +80,9 @@ def sample(
         is :data:`~surfwbn.sampler.FAST_CONFIG`, fewer iterations on a coarser quadrature.
     seed : None, int >= 0 or numpy.random.Generator
         0 by default, so that the same call gives the same output; None draws a fresh seed.
+    points : bool
+        Take a mesh as a point cloud: its vertices, with the area-weighted normals of the
+        faces around them (:func:`as_surface`).
     callback : callable, optional
         Called with the :class:`~surfwbn.sampler.SamplerState` after each iteration.
     progress : bool
@@ -92,7 +95,8 @@ def sample(
     Returns
     -------
     SampleResult
-        Points, normals, face indices, classes, energy history and the settings used.
+        Points, normals, face indices, classes, energy history and the settings used; its
+        ``source`` is the absolute path of a file sampled, its ``surface`` the surface read.
 
     Examples
     --------
@@ -121,13 +125,12 @@ def sample(
         if unknown:
             raise TypeError(f"unknown sampler setting(s): {', '.join(unknown)}")
         config = dataclasses.replace(config, **settings)
-    random_generator(seed)  # a bad seed fails before the surface is read
     source = str(Path(surface).resolve()) if isinstance(surface, (str, os.PathLike)) else None
     cap = config.iteration_cap(spec.n_classes)
     # live lines, on a terminal or not (a notebook's stderr is none); the errors are exceptions
     with stage_lines(enabled=progress, live=True), IterationBar(cap, quiet=not progress) as bar:
         with stage(f"reading {surface}") if source is not None else nullcontext():
-            surface = as_surface(surface)
+            surface = as_surface(surface, points=points)
         result = sample_surface(
             surface, spec, config, density=density, targets=targets, seed=seed, callback=_chain(bar, callback)
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -232,3 +233,23 @@ def test_png_pictures_one_per_sample_file(sphere_mesh, tmp_path, capsys):
     twin.mkdir()
     save_samples(twin / "one.npz", points, points, settings={"source": str(sphere_mesh)})
     _fails(capsys, ["analyze", str(one), str(twin / "one.npz"), "--png", str(png)], "share a name")
+
+
+def test_off_surface_measures_in_spacings_and_names_the_file():
+    from surfwbn.analysis import make_domain, off_surface, random_square
+    from surfwbn.mesh.surface import unit_square
+
+    domain = make_domain(unit_square(), 200, square=True)
+    flat = np.column_stack([random_square(200, seed=3), np.zeros(200)])
+    d_hex = hex_spacing(1.0, 200)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert off_surface(domain, flat, "a.npz", "unit square") <= 1e-12
+    lifted = flat + [0.0, 0.0, 0.01 * d_hex]
+    with pytest.warns(UserWarning, match=r"^a.npz: samples lie up to 0.01 d_hex off the unit square$"):
+        assert off_surface(domain, lifted, "a.npz", "unit square") == pytest.approx(0.01)
+    lifted[:7, 2] = 0.5 * d_hex
+    with pytest.raises(
+        ValueError, match=r"^a.npz: 7 samples lie off the unit square \(largest distance 0.5 d_hex"
+    ):
+        off_surface(domain, lifted, "a.npz", "unit square")

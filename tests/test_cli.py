@@ -77,9 +77,9 @@ def bad_inputs(tmp_path):
         (["--square", "-n", "100000000000"], 1, "too many samples"),
         (["--square", "-n", "10", "--png", "{tmp}/pic.jpg"], 1, "must end in .png"),
         (["--square", "{garbage}", "-n", "10"], 1, "not both"),
-        (["--square", "-n", "10", "--feature-angle", "200"], 1, "--feature-angle must lie in"),
-        (["--square", "-n", "10", "--feature-angle", "-1"], 1, "--feature-angle must lie in"),
-        (["--square", "-n", "10", "--min-distance", "1.2"], 1, "--min-distance must lie in"),
+        (["--square", "-n", "10", "--feature-angle", "200"], 1, r"feature_angle must lie in \(0, 180\)"),
+        (["--square", "-n", "10", "--feature-angle", "-1"], 1, r"feature_angle must lie in \(0, 180\)"),
+        (["--square", "-n", "10", "--min-distance", "1.2"], 1, r"min_distance must lie in \(0, 1\)"),
     ],
 )
 def test_bad_input_gives_one_line_and_no_output(tmp_path, bad_inputs, capsys, args, status, message):
@@ -297,14 +297,13 @@ def test_batch_and_sample_share_their_sampler_defaults(counts):
     # the same iteration cap (16, or 80 with several classes), seed and metric unless told otherwise
     pytest.importorskip("distributed")
     from surfwbn.batch import BATCH_CONFIG, BatchSettings
-    from surfwbn.cli._common import sampler_config
-    from surfwbn.cli.sample import _config_from
+    from surfwbn.cli._common import config_from_args
     from surfwbn.sampler import SamplerConfig
 
     n_classes = len(counts.split(","))
     sample = _parsed(["sample", "-n", counts, "-o", "x.npz"])
     batch = _parsed(["batch", "*.obj", "-n", counts, "-o", "out"])
-    sample_config, batch_config = _config_from(sample), sampler_config(batch, base=BATCH_CONFIG)
+    sample_config, batch_config = config_from_args(sample), config_from_args(batch, base=BATCH_CONFIG)
     assert batch_config.iteration_cap(n_classes) == sample_config.iteration_cap(n_classes)
     assert batch_config.iteration_cap(n_classes) == SamplerConfig().iteration_cap(n_classes)
     assert batch_config.metric == sample_config.metric and batch.seed == sample.seed == 0
@@ -315,7 +314,7 @@ def test_batch_and_sample_share_their_sampler_defaults(counts):
     explicit = _parsed(
         ["batch", "*.obj", "-n", counts, "-o", "out", "--max-iter", "7", "--metric", "geodesic"]
     )
-    config = sampler_config(explicit, base=BATCH_CONFIG)
+    config = config_from_args(explicit, base=BATCH_CONFIG)
     assert config.iteration_cap(n_classes) == 7 and config.metric == "geodesic"
 
 

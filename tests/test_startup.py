@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -168,18 +167,26 @@ def test_cli_quality_fast_starts_from_the_fast_settings():
     import dataclasses
 
     from surfwbn.cli import _build_parser
-    from surfwbn.cli.sample import _config_from
+    from surfwbn.cli._common import config_from_args
 
     parser = _build_parser()
     fast = parser.parse_args(["sample", "-n", "10", "-o", "x.npz", "--quality", "fast"])
-    assert _config_from(fast) == surfwbn.FAST_CONFIG
+    assert config_from_args(fast) == surfwbn.FAST_CONFIG
     tuned = parser.parse_args(["sample", "-n", "10", "-o", "x.npz", "--quality", "fast", "--max-iter", "3"])
-    assert _config_from(tuned) == dataclasses.replace(surfwbn.FAST_CONFIG, max_iter=3)
+    assert config_from_args(tuned) == dataclasses.replace(surfwbn.FAST_CONFIG, max_iter=3)
     plain = parser.parse_args(["sample", "-n", "10", "-o", "x.npz"])
-    assert _config_from(plain) == surfwbn.SamplerConfig()
+    assert config_from_args(plain) == surfwbn.SamplerConfig()
     with pytest.raises(SystemExit):
         parser.parse_args(["sample", "-n", "10", "-o", "x.npz", "--quality", "best"])
-    assert isinstance(fast, argparse.Namespace)
+    # 0 switches a setting off; any other value is the setting's own, checked by SamplerConfig
+    off = parser.parse_args(
+        ["sample", "-n", "10", "-o", "x.npz", "--feature-angle", "0", "--min-distance", "0"]
+    )
+    assert (config_from_args(off).feature_angle, config_from_args(off).min_distance) == (None, None)
+    sharp = parser.parse_args(
+        ["sample", "-n", "10", "-o", "x.npz", "--feature-angle", "30", "--theta", "1.5"]
+    )
+    assert (config_from_args(sharp).feature_angle, config_from_args(sharp).theta) == (30.0, 1.5)
 
 
 def test_fast_setting_on_the_unit_square():

@@ -8,6 +8,8 @@ is plain JSON.
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,10 +41,18 @@ __all__ = [
     "dda_summary",
     "local_density",
     "boundary_distance",
+    "off_surface",
+    "class_sets",
+    "SUMMARY_COLUMNS",
+    "summary_rows",
 ]
 
 #: Refinement pieces per sample for capacity, coverage and the distance to the surface.
 PIECES_PER_SAMPLE = 40
+#: Samples farther than this (in units of d_hex) from the surface stop the analysis.
+OFF_SURFACE_ERROR = 0.25
+#: Samples farther than this (in units of d_hex) get a warning.
+OFF_SURFACE_WARNING = 1e-6
 
 
 @dataclass(frozen=True)
@@ -172,6 +182,67 @@ def boundary_distance(domain: Domain, points: np.ndarray) -> np.ndarray:
         return np.full(len(points), np.inf)
     distance, _ = cKDTree(domain.boundary).query(points, k=1)
     return distance
+
+
+def off_surface(
+    domain: Domain, points: np.ndarray, where: str = "the points", what: str = "surface"
+) -> float:
+    """How far ``points`` lie off the domain's surface, at most, in units of d_hex (of their count).
+
+    Parameters
+    ----------
+    domain : Domain
+    points : (n, 3) float array
+    where, what : str
+        How messages name the points (a file) and the surface.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        Some lie farther than :data:`OFF_SURFACE_ERROR` (samples of another surface).
+
+    Warns
+    -----
+    UserWarning
+        Some lie farther than :data:`OFF_SURFACE_WARNING`.
+    """
+    d_hex = hex_spacing(domain.surface.area, len(points))
+    distance = project(domain.projector, points).distance / d_hex
+    worst = float(distance.max())
+    if worst > OFF_SURFACE_ERROR:
+        count = int(np.count_nonzero(distance > OFF_SURFACE_ERROR))
+        raise ValueError(
+            f"{where}: {count} samples lie off the {what} (largest distance {worst:.3g} d_hex = "
+            f"{worst * d_hex:.3g}); is it the right surface?"
+        )
+    if worst > OFF_SURFACE_WARNING:
+        warnings.warn(
+            f"{where}: samples lie up to {worst:.3g} d_hex off the {what}", UserWarning, stacklevel=2
+        )
+    return worst
+
+
+def class_sets(points: np.ndarray, classes: np.ndarray | None) -> list[tuple[str, np.ndarray]]:
+    """The point sets analysed of samples with classes: each class and the union, or ``all``.
+
+    Parameters
+    ----------
+    points : (n, 3) float array
+    classes : (n,) int array or None
+
+    Returns
+    -------
+    list of (name, (n_c, 3) float array)
+        ``("class c", ...)`` per class then ``("union", points)``; ``[("all", points)]``
+        without classes.
+    """
+    if classes is None:
+        return [("all", points)]
+    return [(f"class {c}", points[classes == c]) for c in np.unique(classes)] + [("union", points)]
 
 
 def local_density(points: np.ndarray, *, neighbours: int = 16) -> np.ndarray:
@@ -385,3 +456,56 @@ def analyze_points(
         same_sheet=same_sheet,
         same_sheet_capacity=sheet_capacity,
     )
+
+
+#: The columns of :func:`summary_rows`, as ``surfwbn analyze`` prints them.
+SUMMARY_COLUMNS = (
+    "file",
+    "set",
+    "n",
+    "δ_min",
+    "δ_avg",
+    "δ_sheet",
+    "Q6",
+    "cap cv",
+    "cover",
+    "ν_eff",
+    "Ω",
+    "DDA low",
+    "DDA peak",
+)
+# the statistics of SetAnalysis.summary in the columns of SUMMARY_COLUMNS after n, to 3 decimals
+_SUMMARY_KEYS = (
+    "delta_min",
+    "delta_avg",
+    "same_sheet_delta_avg",
+    "q6",
+    "capacity_cv",
+    "coverage_radius",
+    "nu_eff",
+    "omega",
+    "dda_low_frequency_power",
+)
+
+
+def summary_rows(file: str, sets: Sequence[SetAnalysis]) -> list[list[str]]:
+    """The statistics of analysed sets as text, one row per set in :data:`SUMMARY_COLUMNS`.
+
+    Parameters
+    ----------
+    file : str
+        The name the rows give the file the sets come from.
+    sets : sequence of SetAnalysis
+
+    Returns
+    -------
+    list of list of str
+        A statistic a set does not have (spectra of the other domain) is ``-``.
+    """
+    rows = []
+    for result in sets:
+        s = result.summary()
+        cells = ["-" if s.get(key) is None else f"{s[key]:.3f}" for key in _SUMMARY_KEYS]
+        peak = f"{s['dda_peak_power']:.2f}@{s['dda_peak_frequency']:.2f}" if "dda_peak_power" in s else "-"
+        rows.append([file, result.name, str(result.n), *cells, peak])
+    return rows

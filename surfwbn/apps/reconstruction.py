@@ -27,9 +27,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..mesh.surface import Surface
+from ..pointcloud import PointSurface, make_point_surface
 from ..progress import stage
 
-__all__ = ["Reconstruction", "poisson_reconstruct", "density_threshold"]
+__all__ = ["Reconstruction", "poisson_reconstruct", "density_threshold", "scan_size", "scan_of"]
 
 
 @dataclass(frozen=True)
@@ -263,3 +265,42 @@ def poisson_reconstruct(
         trimmed=trimmed,
         density_threshold=float(threshold),
     )
+
+
+def scan_size(n: int) -> int:
+    """The points of the scan :func:`scan_of` makes of a mesh for ``n`` samples: 8 n, at least 20,000."""
+    return max(8 * n, 20000)
+
+
+def scan_of(surface: Surface | PointSurface, n: int, *, seed: int = 0) -> PointSurface:
+    """What to reconstruct from: a point cloud as it is, a mesh as a random scan of it.
+
+    Parameters
+    ----------
+    surface : Surface or PointSurface
+    n : int
+        Blue-noise samples the scan is for; a mesh is sampled at :func:`scan_size` points,
+        uniformly by area, with its faces' normals.
+    seed : int
+        Of the random points on a mesh.
+
+    Returns
+    -------
+    PointSurface
+
+    Raises
+    ------
+    ValueError
+        Too many samples for the memory available (checked before the scan is made).
+    """
+    if isinstance(surface, PointSurface):
+        return surface
+    import trimesh
+
+    from ..sampler.memory import check_memory
+
+    check_memory(surface, n)  # before the point cloud of 8 n points is made
+    count = scan_size(n)
+    mesh = trimesh.Trimesh(surface.vertices, surface.faces, process=False)
+    points, face = trimesh.sample.sample_surface(mesh, count, seed=seed)
+    return make_point_surface(points, surface.face_normals[np.asarray(face)])

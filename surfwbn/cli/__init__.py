@@ -12,7 +12,7 @@ import sys
 import warnings
 
 from ..progress import stage_lines
-from ._common import Parser, version_text
+from ._parser import Parser, version_text
 
 __all__ = ["main", "COMMANDS"]
 

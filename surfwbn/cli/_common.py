@@ -1,116 +1,28 @@
-"""Argument types and the parser class shared by the subcommands."""
+"""The options the sampling commands share, and how their values become the API's arguments."""
 
 from __future__ import annotations
 
 import argparse
-import difflib
-import re
 import sys
-from fractions import Fraction
 from pathlib import Path
 
 from ..progress import IterationBar
+from ._parser import counts, seed
 
-
-class Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr and exit status 2.
-
-    A misspelt command, option or choice gets the closest valid one suggested
-    (:func:`difflib.get_close_matches`): ``unknown command 'sampel'; did you mean 'sample'?``.
-    """
-
-    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
-        self._argv = list(sys.argv[1:] if args is None else args)
-        return super().parse_known_args(args, namespace)
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {_with_suggestion(self, message)}\n")
-
-
-def _close(word: str, candidates) -> str:
-    # "; did you mean 'x'?" for the candidate closest to word, or "" when none is close
-    match = difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.6)
-    return f"; did you mean {match[0]!r}?" if match else ""
-
-
-def _with_suggestion(parser: argparse.ArgumentParser, message: str) -> str:
-    # argparse's message with the closest valid command, choice or option appended
-    choice = re.search(r"invalid choice: '?([^' ]*)'? \(choose from (.*)\)", message)
-    if choice is not None:
-        word, options = choice.group(1), [c.strip(" '") for c in choice.group(2).split(",")]
-        commands = _commands_of(parser)
-        if commands is not None and set(options) == set(commands):
-            return f"unknown command {word!r}" + (
-                _close(word, options) or f" (choose from {', '.join(options)})"
-            )
-        return message + _close(word, options)
-    if message.startswith("unrecognized arguments:"):
-        known = _option_strings(parser)
-        for token in message.split(":", 1)[1].split():
-            hint = _close(token.split("=", 1)[0], known) if token.startswith("-") else ""
-            if hint:
-                return message + hint
-    return message
-
-
-def _commands_of(parser: argparse.ArgumentParser) -> dict | None:
-    # the subcommand table of a parser, or None without subcommands
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            return action.choices
-    return None
-
-
-def _option_strings(parser: argparse.ArgumentParser) -> list[str]:
-    # the long options of a parser and of the subcommand named on its command line
-    known = list(parser._option_string_actions)
-    commands = _commands_of(parser) or {}
-    chosen = next((commands[word] for word in getattr(parser, "_argv", ()) if word in commands), None)
-    if chosen is not None:
-        known += list(chosen._option_string_actions)
-    return [option for option in known if option.startswith("--")]
-
-
-def version_text() -> str:
-    """``surfwbn X.Y.Z``: the installed package's version, for ``--version``."""
-    from .._version import package_version
-
-    return f"surfwbn {package_version()}"
-
-
-def ratio(text: str) -> float:
-    try:
-        value = float(Fraction(text))
-    except (ValueError, ZeroDivisionError):
-        raise argparse.ArgumentTypeError(f"expected a number or a fraction like 1/10, got {text!r}") from None
-    return value
-
-
-def seed(text: str) -> int:
-    """A random seed from the command line: an integer >= 0 (numpy's generators take no other)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
-
-
-def counts(text: str) -> list[int]:
-    try:
-        return [int(part) for part in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected an integer or integers like 1000,1000, got {text!r}"
-        ) from None
-
-
-def floats(text: str) -> list[float]:
-    try:
-        return [float(part) for part in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected numbers like 1,1,2, got {text!r}") from None
+__all__ = [
+    "Progress",
+    "note_compile",
+    "DEFAULT_SEED",
+    "add_sampler_options",
+    "add_count_option",
+    "add_metric_option",
+    "SETTINGS",
+    "config_from_args",
+    "density_from_args",
+    "add_view_option",
+    "samples_picture",
+    "check_png",
+]
 
 
 class Progress(IterationBar):
@@ -147,7 +59,7 @@ def add_sampler_options(
     """The sampler settings every sampling command takes: ``--eps``, ``--seed``, ``--max-iter``, ``-q``.
 
     The help texts give the defaults of ``base`` (a SamplerConfig, ``SamplerConfig()`` when
-    None): the settings :func:`sampler_config` starts from when an option is not given.
+    None): the settings :func:`config_from_args` starts from when an option is not given.
     """
     from ..sampler import PLANAR_EPS, SURFACE_EPS, SamplerConfig
 
@@ -192,15 +104,47 @@ def add_metric_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def sampler_config(args: argparse.Namespace, base=None):
-    """The SamplerConfig of the options of :func:`add_sampler_options` (and ``--metric``), over ``base``."""
+#: The sampler settings a command's options set, by the options' names (``--max-iter`` sets
+#: ``max_iter``); a command has those it registers.
+SETTINGS = ("eps", "max_iter", "quad_ratio", "theta", "metric", "projection", "feature_angle", "min_distance")
+#: The settings whose 0 on the command line means none (None in ``SamplerConfig``).
+ZERO_IS_NONE = ("feature_angle", "min_distance")
+
+
+def config_from_args(args: argparse.Namespace, base=None):
+    """The SamplerConfig the options ask for: those given, over ``base``.
+
+    ``base`` defaults to the ``--quality`` preset where the command has that option, else
+    ``SamplerConfig()``. The values are checked by ``SamplerConfig`` alone.
+    """
     import dataclasses
 
-    from ..sampler import SamplerConfig
+    from ..sampler import QUALITIES, SamplerConfig
 
-    names = ("eps", "max_iter", "metric")
-    overrides = {name: getattr(args, name) for name in names if getattr(args, name, None) is not None}
-    return dataclasses.replace(base or SamplerConfig(), **overrides)
+    if base is None:
+        base = QUALITIES[args.quality] if getattr(args, "quality", None) else SamplerConfig()
+    overrides = {}
+    for name in SETTINGS:
+        value = getattr(args, name, None)
+        if value is not None:
+            overrides[name] = None if name in ZERO_IS_NONE and value == 0 else value
+    return dataclasses.replace(base, **overrides)
+
+
+def density_from_args(args: argparse.Namespace, n_classes: int):
+    """The target density ``--density`` or ``--density-image`` asks for, or None for uniform."""
+    from ..api import image_density
+    from ..exchange.meshes import load_vertex_density
+
+    if args.density is not None and args.density_image is not None:
+        raise ValueError("give either --density or --density-image, not both")
+    if args.density_image is not None and not args.square:
+        raise ValueError("--density-image applies to --square only; use --density with a mesh")
+    if args.density_image is not None:
+        return image_density(args.density_image)
+    if args.density is not None:
+        return load_vertex_density(args.density, args.mesh, n_classes)
+    return None
 
 
 def add_view_option(parser: argparse.ArgumentParser) -> None:

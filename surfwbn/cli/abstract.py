@@ -7,7 +7,8 @@ import time
 from pathlib import Path
 
 from ..progress import stage
-from ._common import Progress, add_sampler_options, check_png, counts, ratio, sampler_config
+from ._common import Progress, add_sampler_options, check_png, config_from_args
+from ._parser import counts, ratio
 
 __all__ = ["add_parser", "run"]
 
@@ -50,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
 
     output = check_suffix(args.output, (".csv",), "output")
     png = check_png(args.png)
-    config = sampler_config(args, base=ABSTRACTION_CONFIG)
+    config = config_from_args(args, base=ABSTRACTION_CONFIG)
     # both outputs checked and reserved before the points are read; neither appears on a failure
     with outputs({"output": output, "--png picture": png}):
         points, labels, names = load_scatter_csv(args.points, args.label_column, args.x_column, args.y_column)

@@ -4,18 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 from ..progress import stage
 from ._common import add_view_option, check_png, samples_picture
 
 __all__ = ["add_parser", "run"]
-
-#: Samples farther than this (in units of d_hex) from the mesh stop the analysis.
-OFF_MESH_ERROR = 0.25
-#: Samples farther than this (in units of d_hex) get a warning.
-OFF_MESH_WARNING = 1e-6
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -104,19 +98,6 @@ def _load(path: Path):
     return samples, points, classes
 
 
-def _sets(points, classes):
-    import numpy as np
-
-    if classes is None:
-        return [("all", points)]
-    out = [(f"class {c}", points[classes == c]) for c in np.unique(classes)]
-    return out + [("union", points)]
-
-
-def _cell(value) -> str:
-    return "-" if value is None else f"{value:.3f}"
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn analyze``; returns the exit status."""
     import numpy as np
@@ -149,13 +130,17 @@ def picture_paths(png: Path | None, samples: list[Path]) -> list[Path]:
     return paths
 
 
-# a straight sequence of checks, each a branch of its own, before one analysis
-def _analyze(args: argparse.Namespace, pictures: list[Path]) -> int:  # noqa: C901
-    import numpy as np
-
-    from ..analysis import analyze_points, hex_spacing, local_density, make_domain
+def _analyze(args: argparse.Namespace, pictures: list[Path]) -> int:
+    from ..analysis import (
+        SUMMARY_COLUMNS,
+        analyze_points,
+        class_sets,
+        local_density,
+        make_domain,
+        off_surface,
+        summary_rows,
+    )
     from ..exchange.atomic import atomic_write
-    from ..mesh.projection import project
 
     loaded = [(path, *_load(path)) for path in args.samples]
     cache: dict = {}
@@ -163,25 +148,13 @@ def _analyze(args: argparse.Namespace, pictures: list[Path]) -> int:  # noqa: C9
     for path, samples, points, classes in loaded:
         source, surface = _surface_for(path, samples.settings, args, cache)
         square = source == "unit square"
-        for name, subset in _sets(points, classes):
+        for name, subset in class_sets(points, classes):
             if len(subset) < 3:
                 raise ValueError(f"{path}: {name} has {len(subset)} points; need at least 3")
         domain = make_domain(surface, len(points), square=square)
-        distance = project(domain.projector, points).distance / hex_spacing(surface.area, len(points))
-        worst = float(distance.max())
-        if worst > OFF_MESH_ERROR:
-            count = int(np.count_nonzero(distance > OFF_MESH_ERROR))
-            raise ValueError(
-                f"{path}: {count} samples lie off the {source} (largest distance {worst:.3g} d_hex = "
-                f"{worst * hex_spacing(surface.area, len(points)):.3g}); is it the right surface?"
-            )
-        if worst > OFF_MESH_WARNING:
-            print(
-                f"surfwbn analyze: warning: {path}: samples lie up to {worst:.3g} d_hex off the {source}",
-                file=sys.stderr,
-            )
+        off_surface(domain, points, str(path), source)
         sets = []
-        for name, subset in _sets(points, classes):
+        for name, subset in class_sets(points, classes):
             density = local_density(subset) if args.adaptive and not square else None
             analyze = stage(f"analysis of {path} ({name})")(analyze_points)
             sets.append(analyze(subset, domain, name=name, density=density, window=args.window))
@@ -192,49 +165,9 @@ def _analyze(args: argparse.Namespace, pictures: list[Path]) -> int:  # noqa: C9
                 png, path.name, points, samples.normals, classes, surface, square=square, view=args.view
             )
 
-    header = [
-        "file",
-        "set",
-        "n",
-        "δ_min",
-        "δ_avg",
-        "δ_sheet",
-        "Q6",
-        "cap cv",
-        "cover",
-        "ν_eff",
-        "Ω",
-        "DDA low",
-        "DDA peak",
-    ]
-    rows = []
-    for path, _source, sets in results:
-        for result in sets:
-            s = result.summary()
-            rows.append(
-                [
-                    path.name,
-                    result.name,
-                    str(result.n),
-                    *(
-                        _cell(s.get(key))
-                        for key in (
-                            "delta_min",
-                            "delta_avg",
-                            "same_sheet_delta_avg",
-                            "q6",
-                            "capacity_cv",
-                            "coverage_radius",
-                        )
-                    ),
-                    *(_cell(s.get(key)) for key in ("nu_eff", "omega", "dda_low_frequency_power")),
-                    f"{s['dda_peak_power']:.2f}@{s['dda_peak_frequency']:.2f}"
-                    if "dda_peak_power" in s
-                    else "-",
-                ]
-            )
-    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
-    for row in [header, *rows] if not args.quiet else []:
+    rows = [row for path, _source, sets in results for row in summary_rows(path.name, sets)]
+    widths = [max(len(r[i]) for r in [SUMMARY_COLUMNS, *rows]) for i in range(len(SUMMARY_COLUMNS))]
+    for row in [SUMMARY_COLUMNS, *rows] if not args.quiet else []:
         print("  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)).rstrip())
 
     if args.json is not None:

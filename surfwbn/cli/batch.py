@@ -9,7 +9,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from ._common import add_count_option, add_metric_option, add_sampler_options, sampler_config
+from ._common import add_count_option, add_metric_option, add_sampler_options, config_from_args
 
 __all__ = ["add_parser", "run"]
 
@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901
         format=args.format,
         normalize=args.normalize,
         seed=args.seed,
-        config=sampler_config(args, base=BATCH_CONFIG),
+        config=config_from_args(args, base=BATCH_CONFIG),
         density=args.density,
     )
     if args.scheduler is not None and args.workers is not None:

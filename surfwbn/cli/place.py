@@ -13,7 +13,7 @@ from ._common import (
     add_sampler_options,
     add_view_option,
     check_png,
-    sampler_config,
+    config_from_args,
 )
 
 __all__ = ["add_parser", "run"]
@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
             for path in paths:
                 mesh = load_surface(path)
                 instances.append((mesh.vertices, mesh.faces))
-        config = sampler_config(args)
+        config = config_from_args(args)
         with stage(f"reading {args.mesh}"):
             surface = load_surface(args.mesh)
         start = time.perf_counter()

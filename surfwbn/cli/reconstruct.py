@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from ..progress import stage
-from ._common import Progress, add_sampler_options, add_view_option, check_png, sampler_config
+from ._common import Progress, add_sampler_options, add_view_option, check_png, config_from_args
 
 __all__ = ["add_parser", "run"]
 
@@ -51,11 +51,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn reconstruct``; returns the exit status."""
 
-    from ..apps.reconstruction import poisson_reconstruct
+    from ..apps.reconstruction import poisson_reconstruct, scan_of, scan_size
     from ..exchange.atomic import outputs
     from ..exchange.meshes import check_mesh_output_path, load_surface, save_mesh
     from ..exchange.samples import check_output_path, save_samples
-    from ..pointcloud import PointSurface, make_point_surface
     from ..sampler import sample_surface
 
     def say(text: str) -> None:
@@ -79,26 +78,17 @@ def run(args: argparse.Namespace) -> int:
         times = {}
         start = time.perf_counter()
         with stage(f"reading {args.cloud}"):
-            surface = load_surface(args.cloud)
-        if not isinstance(surface, PointSurface):
-            import numpy as np
-            import trimesh
-
-            from ..sampler.memory import check_memory
-
-            check_memory(surface, args.count)  # before the point cloud of 8 n points is made
-            count = max(8 * args.count, 20000)
-            mesh = trimesh.Trimesh(surface.vertices, surface.faces, process=False)
-            points, face = trimesh.sample.sample_surface(mesh, count, seed=args.seed)
-            say(f"{args.cloud}: a mesh, sampled into a point cloud of {count} points first")
-            surface = make_point_surface(points, surface.face_normals[np.asarray(face)])
+            read = load_surface(args.cloud)
+        surface = scan_of(read, args.count, seed=args.seed)
+        if surface is not read:
+            say(f"{args.cloud}: a mesh, sampled into a point cloud of {scan_size(args.count)} points first")
         times["reading and normals"] = time.perf_counter() - start
         say(
             f"{args.cloud}: {surface.size} points ({surface.outliers_removed} outliers removed), normals "
             f"{'estimated' if surface.normals_estimated else 'read'}, {times['reading and normals']:.1f} s"
         )
         start = time.perf_counter()
-        config = sampler_config(args)
+        config = config_from_args(args)
         with Progress(config.iteration_cap(1), quiet=args.quiet) as progress:
             result = sample_surface(surface, args.count, config, seed=args.seed, callback=progress.update)
         times["sampling"] = time.perf_counter() - start

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
 
-from ..progress import stage
 from ._common import (
     Progress,
     add_count_option,
@@ -15,11 +15,12 @@ from ._common import (
     add_sampler_options,
     add_view_option,
     check_png,
-    floats,
+    config_from_args,
+    density_from_args,
     note_compile,
-    ratio,
     samples_picture,
 )
+from ._parser import floats, ratio
 
 __all__ = ["add_parser", "run"]
 
@@ -112,140 +113,75 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     add_view_option(sample)
 
 
-def _config_from(args: argparse.Namespace):
-    """The sampler settings the options ask for (those of ``--quality`` where an option is not given)."""
-    import dataclasses
-
-    from ..sampler import QUALITIES
-
-    overrides = {
-        name: value
-        for name, value in (
-            ("eps", args.eps),
-            ("max_iter", args.max_iter),
-            ("quad_ratio", args.quad_ratio),
-            ("theta", args.theta),
-            ("metric", args.metric),
-            ("projection", args.projection),
-        )
-        if value is not None
-    }
-    if args.feature_angle is not None:
-        if not 0 <= args.feature_angle < 180:
-            raise ValueError(
-                f"--feature-angle must lie in [0, 180) degrees (0: none), got {args.feature_angle:g}"
-            )
-        overrides["feature_angle"] = None if args.feature_angle == 0 else args.feature_angle
-    if args.min_distance is not None:
-        if not 0 <= args.min_distance < 1:
-            raise ValueError(
-                f"--min-distance must lie in [0, 1) spacings (0: none), got {args.min_distance:g}"
-            )
-        overrides["min_distance"] = None if args.min_distance == 0 else args.min_distance
-    return dataclasses.replace(QUALITIES[args.quality], **overrides)
-
-
-def _density_from(args: argparse.Namespace, n_classes: int):
-    """The target density the options ask for, or None for uniform."""
-    from ..api import image_density
-    from ..exchange.meshes import load_vertex_density
-
-    if args.density is not None and args.density_image is not None:
-        raise ValueError("give either --density or --density-image, not both")
-    if args.density_image is not None and not args.square:
-        raise ValueError("--density-image applies to --square only; use --density with a mesh")
-    if args.density_image is not None:
-        return image_density(args.density_image)
-    if args.density is not None:
-        return load_vertex_density(args.density, args.mesh, n_classes)
-    return None
-
-
-def _surface_from(args: argparse.Namespace):
-    """The surface to sample and its name for the summary: the square, the mesh or the bundled one."""
-    from ..exchange.meshes import bundled_mesh_path, load_surface
-    from ..mesh.surface import unit_square
-    from ..pointcloud import PointSurface
-
-    if args.square:
-        return unit_square(), "unit square"
-    mesh = args.mesh if args.mesh is not None else bundled_mesh_path()
-    with stage(f"reading {mesh}"):
-        surface = load_surface(mesh, points=args.points)
-    if isinstance(surface, PointSurface) and not args.quiet:
-        notes = [f"point cloud of {surface.size} points"]
-        if surface.duplicates_removed:
-            notes.append(f"{surface.duplicates_removed} duplicates removed")
-        if surface.outliers_removed:
-            notes.append(f"{surface.outliers_removed} outliers removed")
-        notes.append("normals estimated" if surface.normals_estimated else "normals read")
-        print(f"{mesh}: " + ", ".join(notes), file=sys.stderr)
-    return surface, str(mesh)
-
-
 def run(args: argparse.Namespace) -> int:
-    """Run ``surfwbn sample``; returns the exit status."""
+    """Run ``surfwbn sample``: the file (or the square) to :func:`surfwbn.sample`, the result
+    to :meth:`~surfwbn.sampler.SampleResult.save`; returns the exit status."""
     from ..api import sample
     from ..exchange.atomic import outputs
-    from ..exchange.samples import check_output_path, save_samples
+    from ..exchange.meshes import bundled_mesh_path
+    from ..exchange.samples import sample_path
+    from ..mesh.surface import unit_square
     from ..transport.classes import class_spec
 
     if args.square and args.mesh is not None:
         raise ValueError("give either a mesh or --square, not both")
     if args.square and args.points:
         raise ValueError("--points reads a file: give a point cloud instead of --square")
-    output = check_output_path(args.output)
-    png = check_png(args.png)
-    config = _config_from(args)
+    output, png = sample_path(args.output), check_png(args.png)
+    config = config_from_args(args)
     spec = class_spec(
         args.count, combos=args.combos, weights=args.weights, random_weights=args.random_weights
     )
+    mesh = None if args.square else (args.mesh if args.mesh is not None else bundled_mesh_path())
+    name = "unit square" if mesh is None else str(mesh)
     # every output checked and reserved before any reading or sampling; none appears on a failure
     with outputs({"output": output, "--png picture": png}):
-        density = _density_from(args, spec.n_classes)
-        surface, source = _surface_from(args)
-
+        density = density_from_args(args, spec.n_classes)
         note_compile(quiet=args.quiet)
         start = time.perf_counter()
         with Progress(config.iteration_cap(spec.n_classes), quiet=args.quiet) as progress:
             result = sample(
-                surface,
+                unit_square() if mesh is None else mesh,
                 spec,
                 density=density,
                 config=config,
                 seed=args.seed,
+                points=args.points,
                 callback=progress.update,
             )
-        # the file sampled as an absolute path, so that `surfwbn analyze` finds it from anywhere
-        settings = dict(result.settings(), source=source if args.square else str(Path(source).resolve()))
-        classes = result.classes if spec.n_classes > 1 else None
-        save_samples(
-            output, result.points, result.normals, result.face_index, classes=classes, settings=settings
-        )
-        if args.png is not None:
-            samples_picture(
-                args.png,
-                Path(source).name,
-                result.points,
-                result.normals,
-                classes,
-                surface,
-                square=args.square,
-                view=args.view,
-            )
+        if mesh is None:
+            result = dataclasses.replace(result, source=name)
+        result.save(output)
+        if png is not None:
+            classes = result.classes if spec.n_classes > 1 else None
+            shown = (result.points, result.normals, classes, result.surface)
+            samples_picture(png, Path(name).name, *shown, square=mesh is None, view=args.view)
     if not args.quiet:
-        status = "converged" if result.converged else "iteration cap"
-        extras = [f"{int(result.on_features.sum())} on feature lines"] if result.on_features.any() else []
-        if result.separated:
-            extras.append(f"{result.separated} pushed apart")
-        if result.dropped_faces:
-            share = result.dropped_area / (result.area + result.dropped_area)
-            extras.append(f"{result.dropped_faces} degenerate faces dropped ({share:.2g} of the area)")
-        print(
-            f"{result.n} samples on {source} in {time.perf_counter() - start:.2f} s, "
-            f"{result.iterations} iterations ({status}), energy {result.energy_history[-1]:.5f}"
-            + "".join(f", {extra}" for extra in extras)
-            + f" -> {output}"
-            + (f", {args.png}" if args.png is not None else "")
-        )
+        _summary(result, name, output, png, time.perf_counter() - start)
     return 0
+
+
+def _summary(result, name: str, output: Path, png: Path | None, seconds: float) -> None:
+    """What a run did, on stderr (a point cloud's clean-up) and stdout (the run)."""
+    from ..pointcloud import PointSurface
+
+    cloud = result.surface
+    if isinstance(cloud, PointSurface):
+        removed = [(cloud.duplicates_removed, "duplicates"), (cloud.outliers_removed, "outliers")]
+        notes = [f"point cloud of {cloud.size} points", *(f"{k} {what} removed" for k, what in removed if k)]
+        notes.append("normals estimated" if cloud.normals_estimated else "normals read")
+        print(f"{name}: " + ", ".join(notes), file=sys.stderr)
+    status = "converged" if result.converged else "iteration cap"
+    extras = [f"{int(result.on_features.sum())} on feature lines"] if result.on_features.any() else []
+    if result.separated:
+        extras.append(f"{result.separated} pushed apart")
+    if result.dropped_faces:
+        share = result.dropped_area / (result.area + result.dropped_area)
+        extras.append(f"{result.dropped_faces} degenerate faces dropped ({share:.2g} of the area)")
+    print(
+        f"{result.n} samples on {name} in {seconds:.2f} s, "
+        f"{result.iterations} iterations ({status}), energy {result.energy_history[-1]:.5f}"
+        + "".join(f", {extra}" for extra in extras)
+        + f" -> {output}"
+        + (f", {png}" if png is not None else "")
+    )

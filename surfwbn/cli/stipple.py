@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from ..progress import stage
-from ._common import Progress, add_sampler_options, check_png, sampler_config
+from ._common import Progress, add_sampler_options, check_png, config_from_args
 
 __all__ = ["add_parser", "run"]
 
@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     png = check_png(args.png)
     if not args.dot_scale > 0:
         raise ValueError(f"--dot-scale must be positive, got {args.dot_scale}")
-    config = sampler_config(args)
+    config = config_from_args(args)
     # every output checked and reserved before the image is read; none appears on a failure
     with outputs({"output": output, "--points file": points_path, "--png picture": png}):
         rgb = read_image(args.image)

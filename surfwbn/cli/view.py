@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 
 from ..progress import stage
-from ._common import Progress, add_sampler_options, add_view_option, counts
+from ._common import Progress, add_sampler_options, add_view_option
+from ._parser import counts
 
 __all__ = ["add_parser", "run"]
 

@@ -48,6 +48,7 @@ if TYPE_CHECKING:
         SampleSet,
         check_output_path,
         load_samples,
+        sample_path,
         save_arrays,
         save_samples,
     )
@@ -83,6 +84,7 @@ __getattr__, __dir__ = lazy_exports(
         "SAMPLE_WRITERS": ".samples",
         "SampleSet": ".samples",
         "check_output_path": ".samples",
+        "sample_path": ".samples",
         "load_samples": ".samples",
         "save_arrays": ".samples",
         "save_samples": ".samples",
@@ -117,6 +119,7 @@ __all__ = [
     "SAMPLE_WRITERS",
     "SampleSet",
     "check_output_path",
+    "sample_path",
     "load_samples",
     "save_arrays",
     "save_samples",

@@ -40,6 +40,7 @@ __all__ = [
     "SampleSet",
     "load_samples",
     "save_samples",
+    "sample_path",
     "check_output_path",
     "save_arrays",
 ]
@@ -427,15 +428,13 @@ def save_samples(
     return path
 
 
-def check_output_path(path: str | os.PathLike) -> Path:
-    """Check that samples can be written to ``path``, before any work is done.
+def sample_path(path: str | os.PathLike) -> Path:
+    """``path`` as a :class:`~pathlib.Path`, checked to end in a sample format's extension.
 
     Raises
     ------
     ValueError
-        If the extension is not a sample format.
-    PermissionError, FileNotFoundError
-        If the folder does not exist or is not writable.
+        If the extension is not one of :data:`SAMPLE_SUFFIXES`.
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -444,7 +443,20 @@ def check_output_path(path: str | os.PathLike) -> Path:
             f"unknown output extension {suffix or '(none)'!r} for {path} "
             f"(expected one of {', '.join(SAMPLE_SUFFIXES)})"
         )
-    return check_destination(path)
+    return path
+
+
+def check_output_path(path: str | os.PathLike) -> Path:
+    """Check that samples can be written to ``path``, before any work is done.
+
+    Raises
+    ------
+    ValueError
+        If the extension is not a sample format (:func:`sample_path`).
+    PermissionError, FileNotFoundError
+        If the folder does not exist or is not writable.
+    """
+    return check_destination(sample_path(path))
 
 
 def save_arrays(

@@ -234,6 +234,9 @@ class SampleResult:
         Their total area.
     source : str or None
         Absolute path of the file sampled; None for a surface given as an object.
+    surface : Surface, PointSurface or None
+        The surface sampled, as given or read from ``source`` (None for a result made from
+        a state, as the viewer does).
     """
 
     points: np.ndarray
@@ -256,6 +259,7 @@ class SampleResult:
     dropped_faces: int = 0
     dropped_area: float = 0.0
     source: str | None = None
+    surface: Surface | PointSurface | None = None
 
     def __repr__(self) -> str:
         counts = ", ".join(map(str, self.spec.counts))

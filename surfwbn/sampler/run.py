@@ -60,13 +60,13 @@ def sample_surface(
     SampleResult
     """
     start = time.perf_counter()
-    random_generator(seed)  # a bad seed fails before the set-up
+    rng = random_generator(seed)  # the run's one generator: a bad seed fails before the set-up
     moved, origin = _centred(surface)
     if origin is not None:
         density, targets, callback = _moved_inputs(origin, density, targets, callback)
     problem = prepare(moved, counts, config, density=density, targets=targets)
     with stage("first layout"):
-        state = initial_state(problem, seed)
+        state = initial_state(problem, rng)
     cap = problem.config.iteration_cap(problem.spec.n_classes)
     while state.iteration < cap and not state.converged:
         state = step(problem, state)
@@ -87,8 +87,8 @@ def sample_surface(
         seconds=time.perf_counter() - start,
         separated=separated,
     )
-    if origin is not None:
-        result = dataclasses.replace(result, points=result.points + origin)
+    moved_back = {} if origin is None else {"points": result.points + origin}
+    result = dataclasses.replace(result, surface=surface, **moved_back)
     return _with_warnings(result, problem, state)
 
 
