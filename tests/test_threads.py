@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 
-from surfwbn._threads import query_workers
+from surfwbn.threads import query_workers
 from surfwbn.transport.cost import neighbour_table
 
 
 def test_all_cores_unless_the_environment_says(monkeypatch):
-    from surfwbn._threads import SMALL_QUERY
+    from surfwbn.threads import SMALL_QUERY
 
     monkeypatch.delenv("SURFWBN_THREADS", raising=False)
     assert query_workers() == -1 and query_workers(SMALL_QUERY) == -1
@@ -39,7 +39,7 @@ def test_the_table_does_not_depend_on_the_threads(monkeypatch):
 def test_one_blas_thread_gives_the_same_products():
     from threadpoolctl import threadpool_info
 
-    from surfwbn._threads import one_blas_thread
+    from surfwbn.threads import one_blas_thread
 
     def blas_threads():
         return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._threads import query_workers
 from ..pointcloud import PointSurface, mls_project
+from ..threads import query_workers
 from . import _kernels
 from .surface import RefinedSurface, Surface
 

@@ -15,7 +15,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .._geometry import tangent_frames
-from .._threads import query_workers
+from ..threads import query_workers
 from . import _kernels
 from .clean import _CLEAN_RATIO, _NOISY_RATIO
 

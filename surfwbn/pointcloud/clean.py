@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._threads import query_workers
+from ..threads import query_workers
 
 __all__ = ["first_copies", "outlier_mask", "noise_ratio"]
 

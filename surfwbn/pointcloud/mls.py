@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._threads import query_workers
+from ..threads import query_workers
 from .surface import PointSurface
 
 __all__ = ["MLSProjection", "mls_project"]

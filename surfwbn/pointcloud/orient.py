@@ -7,7 +7,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import breadth_first_order, connected_components, minimum_spanning_tree
 from scipy.spatial import cKDTree
 
-from .._threads import query_workers
+from ..threads import query_workers
 
 __all__ = ["orient_normals"]
 

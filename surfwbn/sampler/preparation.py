@@ -9,12 +9,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._geometry import hex_spacing
-from .._threads import one_blas_thread
 from ..mesh.features import FeatureLines, branch_counts, project_onto_lines, sharp_lines
 from ..mesh.projection import MLSProjector, SurfaceProjector, build_mls_projector, build_projector, project
 from ..mesh.surface import Surface, refine
 from ..pointcloud import PointSurface
 from ..progress import stage
+from ..threads import one_blas_thread
 from ..transport.classes import ClassSpec, Measure, PointMeasures, build_measures, class_spec
 from ..transport.cost import QuadTrees, quad_trees
 from ..transport.density import DensityLike, density_masses

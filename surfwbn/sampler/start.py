@@ -13,10 +13,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .._geometry import hex_spacing
-from .._threads import one_blas_thread
 from .._validate import random_generator
 from ..mesh.features import project_onto_lines
 from ..mesh.surface import principal_frame
+from ..threads import one_blas_thread
 from ..transport.quadrature import lloyd_steps, voronoi_centroids
 from . import _kernels
 from .iteration import _projected

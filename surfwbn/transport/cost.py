@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._threads import query_workers
+from ..threads import query_workers
 from . import _kernels
 
 __all__ = [

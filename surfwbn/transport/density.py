@@ -11,10 +11,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .._threads import query_workers
 from ..mesh.projection import MLSProjector, SurfaceProjector, barycentric, project
 from ..mesh.surface import Surface
 from ..pointcloud import PointSurface
+from ..threads import query_workers
 from .quadrature import Quadrature
 
 __all__ = ["DensityLike", "density_masses", "darkness_density", "raster_density"]

@@ -46,9 +46,9 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
-from .._threads import query_workers
 from ..mesh.projection import build_projector, project
 from ..mesh.surface import Surface, make_surface, refine
+from ..threads import query_workers
 from .cost import crease_factor
 from .quadrature import Quadrature
 

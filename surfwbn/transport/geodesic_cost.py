@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._threads import query_workers
+from ..threads import query_workers
 from .cost import SparseCost
 from .geodesic import ANCHOR_COSINE, GeodesicTable
 

@@ -16,10 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._threads import query_workers
 from .._validate import positive_int
 from ..mesh.surface import RefinedSurface, Surface, principal_frame, refine
 from ..pointcloud import PointSurface, mls_project, voronoi_pieces
+from ..threads import query_workers
 from . import _kernels
 
 __all__ = [
