@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from surfwbn.exchange.atomic import atomic_write
+from surfwbn.exchange import atomic_write
 
 __all__ = [
     "sphere",

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from surfwbn._geometry import hex_spacing
-from surfwbn.exchange.atomic import atomic_write
+from surfwbn.analysis import hex_spacing
+from surfwbn.exchange import atomic_write
 from surfwbn.render import CLASS_COLOURS, legend_entries, place_camera, quiet_vtk, sphere_mesh, view_camera
 
 from . import state as controls
