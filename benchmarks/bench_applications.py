@@ -21,10 +21,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter
 from scipy.spatial import cKDTree
 
-
-def _nearest(points):
-    distance, _ = cKDTree(points).query(points, k=2)
-    return distance[:, 1]
+from surfwbn.analysis import nearest_distances
 
 
 def stipple_rows(seed: int = 0) -> list[dict]:
@@ -58,7 +55,7 @@ def stipple_rows(seed: int = 0) -> list[dict]:
                 [(col + rng.random(len(mine))) / 240, dots.height * (1 - (r + rng.random(len(mine))) / 160)]
             )
             randoms.append(random)
-            class_ratio.append(_nearest(mine).min() / _nearest(random).min())
+            class_ratio.append(nearest_distances(mine).min() / nearest_distances(random).min())
         rows.append(
             {
                 "case": f"stipple {model}",
@@ -70,7 +67,7 @@ def stipple_rows(seed: int = 0) -> list[dict]:
                 "min_density_correlation": float(min(correlations)),
                 "min_class_delta_min_over_random": float(min(class_ratio)),
                 "union_delta_min_over_random": float(
-                    _nearest(dots.points).min() / _nearest(np.vstack(randoms)).min()
+                    nearest_distances(dots.points).min() / nearest_distances(np.vstack(randoms)).min()
                 ),
             }
         )
@@ -100,7 +97,7 @@ def abstract_rows(seed: int = 0) -> list[dict]:
         draws = [own[rng.choice(len(own), count, replace=False)] for _ in range(20)]
         random_errors.append(float(np.mean([error(d, own) for d in draws])))
         random_union.append(draws[0])
-    mine, random = _nearest(abstraction.points), _nearest(np.vstack(random_union))
+    mine, random = nearest_distances(abstraction.points), nearest_distances(np.vstack(random_union))
     return [
         {
             "case": "abstract Fig. 17",

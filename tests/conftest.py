@@ -50,3 +50,8 @@ def distance_to_mesh(surface, points: np.ndarray) -> np.ndarray:
     mesh = trimesh.Trimesh(surface.vertices, surface.faces, process=False)
     _, distance, _ = trimesh.proximity.closest_point(mesh, points)
     return distance
+
+
+def pixels_near(image: np.ndarray, colour: np.ndarray, tolerance: int) -> int:
+    """Pixels of an RGB image within ``tolerance`` of ``colour`` in every channel."""
+    return int((np.abs(image.astype(int) - colour.astype(int)).max(axis=-1) <= tolerance).sum())

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 
 from data_gen.scatter import CLASS_NAMES, three_class_scatter
+from surfwbn.analysis import nearest_distances
 from surfwbn.apps.abstract import abstract_scatter, point_effective_area, representative_counts
 from surfwbn.cli import main
 from surfwbn.transport.classes import point_measures
@@ -45,11 +45,6 @@ def _binned_error(sample, reference, low, high, bins):
     return 0.5 * np.abs(p / p.sum() - q / q.sum()).sum()
 
 
-def _nearest(points):
-    distance, _ = cKDTree(points).query(points, k=2)
-    return distance[:, 1]
-
-
 def _check_abstraction(points, labels, abstraction, bins, bound):
     low, high = points.min(axis=0), points.max(axis=0)
     rng = np.random.default_rng(5)
@@ -63,7 +58,10 @@ def _check_abstraction(points, labels, abstraction, bins, bound):
         # each class follows its own distribution, better than a random subset does
         assert error < bound and error < random_error, (c, error, random_error)
         random_union.append(randoms[0])
-    spacing, random_spacing = _nearest(abstraction.points), _nearest(np.vstack(random_union))
+    spacing, random_spacing = (
+        nearest_distances(abstraction.points),
+        nearest_distances(np.vstack(random_union)),
+    )
     assert spacing.mean() > 1.4 * random_spacing.mean()
     assert np.percentile(spacing, 1) > 3 * np.percentile(random_spacing, 1)
 

@@ -10,18 +10,18 @@ import pytest
 from surfwbn.cli import main
 from surfwbn.render import CLASS_COLOURS, VIEWS, render_samples_png, view_camera
 
+from .conftest import pixels_near
+
 SIZE = (360, 270)
+#: How far (per channel, 0-255) a pixel may be from a class colour and count as it: the
+#: shading of the spheres and the renderers' antialiasing
+TOLERANCE = 40
 
 
 def _read(path):
     from PIL import Image
 
     return np.asarray(Image.open(path).convert("RGB"))
-
-
-def _near(image: np.ndarray, colour: np.ndarray, tolerance: int = 40) -> int:
-    """Pixels within ``tolerance`` of ``colour`` in every channel."""
-    return int((np.abs(image.astype(int) - colour.astype(int)).max(axis=-1) <= tolerance).sum())
 
 
 def _scene_part(image: np.ndarray) -> np.ndarray:
@@ -91,7 +91,7 @@ def test_picture_size_framing_and_class_colours(tmp_path, spot, samples, rendere
     rows, columns = np.flatnonzero(covered.any(axis=1)), np.flatnonzero(covered.any(axis=0))
     assert max(np.ptp(rows) / len(covered), np.ptp(columns) / covered.shape[1]) > 0.85
     for c in (0, 1):
-        assert _near(scene, CLASS_COLOURS[c]) > 30, f"class {c}'s colour is missing"
+        assert pixels_near(scene, CLASS_COLOURS[c], TOLERANCE) > 30, f"class {c}'s colour is missing"
     # the surface is light grey, not a colour map
     grey = (np.ptp(scene.astype(int), axis=-1) < 12) & (scene.min(axis=-1) > 120) & covered
     assert grey.sum() > 0.1 * covered.sum()
@@ -103,7 +103,10 @@ def test_one_class_has_no_second_colour(tmp_path, spot, samples):
         tmp_path / "one.png", points, normals, vertices=spot.vertices, faces=spot.faces, size=SIZE
     )
     image = _read(path)
-    assert _near(image, CLASS_COLOURS[0]) > 30 and _near(image, CLASS_COLOURS[1]) == 0
+    assert (
+        pixels_near(image, CLASS_COLOURS[0], TOLERANCE) > 30
+        and pixels_near(image, CLASS_COLOURS[1], TOLERANCE) == 0
+    )
 
 
 @pytest.mark.parametrize("renderer", ["pyvista", "matplotlib"])
@@ -144,7 +147,10 @@ def test_fallback_without_pyvista(tmp_path, spot, samples, monkeypatch):
     assert image.shape == (SIZE[1], SIZE[0], 3)
     scene = _scene_part(image)
     assert _foreground(scene).mean() > 0.3
-    assert _near(scene, CLASS_COLOURS[0]) > 30 and _near(scene, CLASS_COLOURS[1]) > 30
+    assert (
+        pixels_near(scene, CLASS_COLOURS[0], TOLERANCE) > 30
+        and pixels_near(scene, CLASS_COLOURS[1], TOLERANCE) > 30
+    )
     with pytest.raises(ImportError, match="needs pyvista"):
         _render(tmp_path / "strict.png", spot, samples, renderer="pyvista")
     assert not (tmp_path / "strict.png").exists()
@@ -211,7 +217,10 @@ def test_cli_sample_picture(tmp_path):
     assert status == 0
     scene = _scene_part(_read(out))
     assert _foreground(scene).mean() > 0.2
-    assert _near(scene, CLASS_COLOURS[0]) > 30 and _near(scene, CLASS_COLOURS[1]) > 30
+    assert (
+        pixels_near(scene, CLASS_COLOURS[0], TOLERANCE) > 30
+        and pixels_near(scene, CLASS_COLOURS[1], TOLERANCE) > 30
+    )
 
 
 def test_cli_reconstruct_png_needs_png(tmp_path, capsys):

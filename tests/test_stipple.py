@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter
-from scipy.spatial import cKDTree
 
 from data_gen.images import PATCH_COLOURS, gradient_patch_image
+from surfwbn.analysis import nearest_distances
 from surfwbn.apps.stipple import decompose, ink_counts, stipple_image
 from surfwbn.cli import main
 from surfwbn.sampler import SamplerConfig
@@ -67,11 +67,6 @@ def _random_like(coverage, count, width, height, rng):
     return np.column_stack([x, y])
 
 
-def _nearest(points):
-    distance, _ = cKDTree(points).query(points, k=2)
-    return distance[:, 1]
-
-
 def _smoothed_counts(points, width, height, cells):
     grid, _, _ = np.histogram2d(points[:, 1], points[:, 0], bins=cells, range=[[0, height], [0, width]])
     return gaussian_filter(grid[::-1], 1.0)  # row 0 at the top, as the image
@@ -98,9 +93,9 @@ def _check_stippling(dots, rgb, model, cell=10):
         random = _random_like(coverage, len(mine), dots.width, dots.height, rng)
         randoms.append(random)
         if len(mine) >= 20:
-            assert _nearest(mine).min() > 3 * _nearest(random).min(), name
+            assert nearest_distances(mine).min() > 3 * nearest_distances(random).min(), name
     # the union mixes dots of up to three inks on a pixel: less regular than a class
-    assert _nearest(dots.points).min() > 2 * _nearest(np.vstack(randoms)).min()
+    assert nearest_distances(dots.points).min() > 2 * nearest_distances(np.vstack(randoms)).min()
 
 
 @pytest.mark.parametrize("model", ["cmyk", "rgb-cmyk-k"])

@@ -122,4 +122,10 @@ def test_centre_extent_and_corners_follow_the_faces_only():
     np.testing.assert_array_equal(surface.centre, [1.0, 0.5, 0.0])
     assert surface.extent == pytest.approx(np.sqrt(5.0))
     np.testing.assert_array_equal(surface.corners, vertices[[[0, 1, 2]]])
-    assert surface.corners is surface.corners  # gathered once
+    # gathered once: the projector's triangles are the surface's corners, not a copy
+    from surfwbn.mesh.projection import build_projector
+
+    projector = build_projector(surface, refine(surface, 0.5))
+    assert np.shares_memory(projector.triangles, surface.corners)
+    surface.corners[0, 0, 0] = 0.25  # (a test may write to them)
+    assert projector.triangles[0, 0, 0] == 0.25

@@ -18,7 +18,10 @@ from surfwbn.cli import main
 from surfwbn.exchange import load_samples
 from surfwbn.sampler import SamplerConfig, initial_state, prepare, step
 
-from .conftest import distance_to_mesh
+from .conftest import distance_to_mesh, pixels_near
+
+#: How far (per channel, 0-255) a pixel may be from a class colour and count as it
+TOLERANCE = 30
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -31,11 +34,6 @@ def start(spot):
 @pytest.fixture(scope="module")
 def two_classes(spot):
     return viewer.run_to_end(viewer.new_state(spot, [200, 200], max_iter=8, seed=1, source="spot"))
-
-
-def _near(image: np.ndarray, colour: np.ndarray, tolerance: int = 30) -> int:
-    """Pixels within ``tolerance`` (per channel) of an RGB colour."""
-    return int((np.abs(image.astype(int) - colour.astype(int)).max(axis=-1) <= tolerance).sum())
 
 
 def test_steps_are_the_samplers_steps(spot, start):
@@ -187,15 +185,27 @@ def test_picture_shows_the_class_colours(two_classes, spot):
     image = render_picture(two_classes, window_size=(480, 360))
     assert image.shape == (360, 480, 3) and image.dtype == np.uint8
     assert (image.min(axis=-1) < 200).mean() > 0.1  # not blank: the shape covers the middle
-    blue, orange = _near(image, CLASS_COLOURS[0]), _near(image, CLASS_COLOURS[1])
+    blue, orange = (
+        pixels_near(image, CLASS_COLOURS[0], TOLERANCE),
+        pixels_near(image, CLASS_COLOURS[1], TOLERANCE),
+    )
     assert blue > 150 and orange > 150
     one = viewer.run_to_end(viewer.new_state(spot, 300, max_iter=2))
     single = render_picture(one, window_size=(480, 360))
-    assert _near(single, CLASS_COLOURS[0]) > 150 and _near(single, CLASS_COLOURS[1]) < 20
+    assert (
+        pixels_near(single, CLASS_COLOURS[0], TOLERANCE) > 150
+        and pixels_near(single, CLASS_COLOURS[1], TOLERANCE) < 20
+    )
     coloured = render_picture(viewer.toggle_capacity(two_classes), window_size=(480, 360))
-    assert _near(coloured, CLASS_COLOURS[0]) + _near(coloured, CLASS_COLOURS[1]) < 40  # no class colours
+    assert (
+        pixels_near(coloured, CLASS_COLOURS[0], TOLERANCE)
+        + pixels_near(coloured, CLASS_COLOURS[1], TOLERANCE)
+        < 40
+    )  # no class colours
     dots = render_picture(viewer.toggle_quadrature(two_classes), window_size=(480, 360))
-    assert _near(dots, np.array([25, 25, 25]), 20) > _near(image, np.array([25, 25, 25]), 20) + 200
+    assert (
+        pixels_near(dots, np.array([25, 25, 25]), 20) > pixels_near(image, np.array([25, 25, 25]), 20) + 200
+    )
 
 
 def test_window_controls_off_screen(tmp_path, start):
@@ -251,7 +261,10 @@ def test_cli_screenshot_off_screen(tmp_path, capsys):
 
     image = np.asarray(Image.open(out).convert("RGB"))
     assert image.shape == (240, 320, 3)
-    assert _near(image, CLASS_COLOURS[0]) > 100 and _near(image, CLASS_COLOURS[1]) > 100
+    assert (
+        pixels_near(image, CLASS_COLOURS[0], TOLERANCE) > 100
+        and pixels_near(image, CLASS_COLOURS[1], TOLERANCE) > 100
+    )
     assert "300 samples on" in capsys.readouterr().out
 
 
@@ -301,6 +314,6 @@ def test_screenshot_views_and_legend(two_classes):
     assert max(np.ptp(rows) / 230, np.ptp(columns) / 400) > 0.7
     # the legend, top right, in the class colours
     corner = front[:40, 250:]
-    assert _near(corner, CLASS_COLOURS[0], 60) > 5 and _near(corner, CLASS_COLOURS[1], 60) > 5
+    assert pixels_near(corner, CLASS_COLOURS[0], 60) > 5 and pixels_near(corner, CLASS_COLOURS[1], 60) > 5
     with pytest.raises(ValueError, match="view must be one of auto, front"):
         viewer.Display(view="diagonal")

@@ -25,6 +25,7 @@ __all__ = [
     "SpacingStats",
     "hex_spacing",
     "spacing_stats",
+    "nearest_distances",
     "same_sheet_stats",
     "capacity_stats",
     "captured_areas",
@@ -84,9 +85,30 @@ def spacing_stats(points: np.ndarray, area: float, *, mask: np.ndarray | None = 
     0.9306
     """
     points = np.asarray(points, dtype=np.float64)
+    return _relative_spacing(nearest_distances(points), area, len(points), mask)
+
+
+def nearest_distances(points: np.ndarray) -> np.ndarray:
+    """The distance from each point to its nearest neighbour.
+
+    Parameters
+    ----------
+    points : (n, d) float array
+        At least two points.
+
+    Returns
+    -------
+    (n,) float array
+        In the points' units.
+
+    Examples
+    --------
+    >>> nearest_distances(np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 1.0]]))
+    array([3., 1., 1.])
+    """
+    points = np.asarray(points, dtype=np.float64)
     distance, _ = cKDTree(points).query(points, k=2)
-    nearest = distance[:, 1]
-    return _relative_spacing(nearest, area, len(points), mask)
+    return distance[:, 1]
 
 
 def same_sheet_stats(
