@@ -248,7 +248,8 @@ def test_bad_clouds_raise_one_line(points, normals, message):
 def _scan_of(kind, surface, n=12000):
     # the patterns users bring: a density step drawn by area or as a random subsample, a
     # smooth gradient, a noisy step with outliers, registered overlapping range scans
-    from data_gen.scans import make_range_scan, make_scan
+    from data_gen.range_scans import make_range_scan
+    from data_gen.scans import make_scan
 
     v, f = surface.vertices, surface.faces
     if kind == "range":
@@ -324,7 +325,7 @@ def test_a_hole_four_spacings_wide_in_the_sparse_half_of_a_step_is_found(small_s
 def test_range_scans_that_miss_parts_have_holes_there_and_only_there(small_sphere):
     # three views keeping returns up to 60 degrees from head-on leave parts of a sphere
     # unseen; their rows are stretched up to twice the pitch where the sphere slants
-    from data_gen.scans import _view_directions, make_range_scan
+    from data_gen.range_scans import _view_directions, make_range_scan
 
     scan = make_range_scan(
         small_sphere.vertices, small_sphere.faces, views=3, pitch=0.008, max_angle=60, seed=0

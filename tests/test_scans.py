@@ -131,7 +131,7 @@ def test_a_gradient_scan_grows_smoothly_denser_along_the_axis(spot):
 
 
 def test_range_scans_lie_on_the_mesh_in_grids_seen_head_on(spot):
-    from data_gen.scans import _view_directions, make_range_scan
+    from data_gen.range_scans import _view_directions, make_range_scan
 
     from .conftest import distance_to_mesh
 
@@ -154,7 +154,7 @@ def test_range_scans_lie_on_the_mesh_in_grids_seen_head_on(spot):
 
 
 def test_registered_views_overlap_and_carry_their_errors(spot):
-    from data_gen.scans import make_range_scan
+    from data_gen.range_scans import make_range_scan
 
     from .conftest import distance_to_mesh
 
@@ -180,7 +180,7 @@ def test_registered_views_overlap_and_carry_their_errors(spot):
     ],
 )
 def test_bad_range_scan_arguments_raise_one_line(spot, options, message):
-    from data_gen.scans import make_range_scan
+    from data_gen.range_scans import make_range_scan
 
     with pytest.raises(ValueError, match=message):
         make_range_scan(spot.vertices, spot.faces, **options)
