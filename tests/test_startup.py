@@ -64,7 +64,19 @@ def test_lazy_names_resolve_to_their_definitions():
         surfwbn.no_such_name  # noqa: B018
 
 
-@pytest.mark.parametrize("package", ["surfwbn", "surfwbn.sampler", "surfwbn.apps", "surfwbn.batch"])
+@pytest.mark.parametrize(
+    "package",
+    [
+        "surfwbn",
+        "surfwbn.sampler",
+        "surfwbn.apps",
+        "surfwbn.batch",
+        "surfwbn.mesh",
+        "surfwbn.transport",
+        "surfwbn.exchange",
+        "surfwbn.render",
+    ],
+)
 def test_every_exported_name_of_a_lazy_package_resolves(package):
     import importlib
 
