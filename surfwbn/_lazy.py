@@ -28,7 +28,7 @@ def lazy_exports(
         The package's ``__name__``.
     exports : mapping of str to str
         Each exported name and the module, relative to ``package`` (``".api"``), that defines it.
-        Other names that are submodules of the package (``surfwbn.io``) import as well.
+        Other names that are submodules of the package (``surfwbn.exchange``) import as well.
 
     Returns
     -------

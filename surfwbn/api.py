@@ -54,12 +54,12 @@ def sample(
     n : int, sequence of int or ClassSpec
         Number of samples, or samples per class: each class and the union of the
         combined classes are blue noise at once (Qin et al. 2017, Section 3.2). A
-        :class:`~surfwbn.classes.ClassSpec` (from :func:`~surfwbn.classes.class_spec`)
+        :class:`~surfwbn.transport.classes.ClassSpec` (from :func:`~surfwbn.transport.classes.class_spec`)
         carries its own combos and weights, and ``combos``, ``weights`` and
         ``random_weights`` are then ignored.
     combos : str or sequence
         Combined classes: ``"union"`` (default), ``"all"`` subsets, ``"none"``, or a list
-        such as ``"0+1,1+2"`` (see :func:`surfwbn.classes.parse_combos`).
+        such as ``"0+1,1+2"`` (see :func:`surfwbn.transport.classes.parse_combos`).
     weights : sequence of float, optional
         Weight of each measure, classes first then combos; normalised. The paper's
         defaults (e.g. (1, 1, 2) / 4 for two classes and their union) when omitted.
@@ -71,7 +71,7 @@ def sample(
         when omitted. :func:`surfwbn.image_density` makes one from an image.
     targets : PointMeasures, optional
         Discrete class measures on given points instead of densities, e.g. each class's
-        own scatter (:func:`surfwbn.classes.point_measures`): the samples of class c are
+        own scatter (:func:`surfwbn.transport.classes.point_measures`): the samples of class c are
         fitted to ``targets.masses[c]`` and the union to their mean.
     config : SamplerConfig, optional
         Sampler settings; defaults to ``SamplerConfig()``.
@@ -180,8 +180,9 @@ def _chain(bar: IterationBar, callback: Callable[[SamplerState], None] | None):
 def image_density(path: str | os.PathLike) -> Callable[[np.ndarray], np.ndarray]:
     """A density on the unit square from an image file: dark pixels are dense.
 
-    :func:`surfwbn.io.read_image` then :func:`surfwbn.density.darkness_density`: the image
-    covers [0, 1]^2 with its top row at y = 1, density = 1 - luminance in [0, 1].
+    :func:`surfwbn.exchange.images.read_image` then
+    :func:`surfwbn.transport.density.darkness_density`: the image covers [0, 1]^2 with its
+    top row at y = 1, density = 1 - luminance in [0, 1].
 
     Parameters
     ----------

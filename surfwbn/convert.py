@@ -1,8 +1,8 @@
 """Surfaces from whatever a user holds in memory: a mesh or point cloud of another library, arrays.
 
-:func:`as_surface` turns any accepted object into a :class:`~surfwbn.surface.Surface` (a
+:func:`as_surface` turns any accepted object into a :class:`~surfwbn.mesh.surface.Surface` (a
 triangle mesh) or a :class:`~surfwbn.pointcloud.PointSurface` (a point cloud) through the
-one validating builder of each, :func:`~surfwbn.surface.make_surface` and
+one validating builder of each, :func:`~surfwbn.mesh.surface.make_surface` and
 :func:`~surfwbn.pointcloud.make_point_surface`.
 
 The other way, :func:`samples_to_trimesh`, :func:`samples_to_open3d` and

@@ -4,8 +4,8 @@ Colour stippling of an image (:mod:`~surfwbn.apps.stipple`), abstraction of a mu
 scatterplot (:mod:`~surfwbn.apps.abstract`), multi-size object placement on a surface
 (:mod:`~surfwbn.apps.placement`) and surface reconstruction from oriented samples
 (:mod:`~surfwbn.apps.reconstruction`). Each takes its input as arrays or a
-:class:`~surfwbn.surface.Surface` and returns a frozen result; reading and writing files is
-left to :mod:`surfwbn.io` and the CLI.
+:class:`~surfwbn.mesh.surface.Surface` and returns a frozen result; reading and writing files is
+left to :mod:`surfwbn.exchange` and the CLI.
 """
 
 from typing import TYPE_CHECKING

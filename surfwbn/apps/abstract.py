@@ -6,7 +6,7 @@ density is fitted), and the union's the mean of the classes'. The representative
 Wasserstein blue-noise samples of these discrete measures: each class follows its own
 distribution, and the union is blue noise, which removes the overdraw of the original plot.
 The domain is the scatter's bounding rectangle; the samples are fitted on it with the
-scatter points as the quadrature (:class:`~surfwbn.classes.PointMeasures`).
+scatter points as the quadrature (:class:`~surfwbn.transport.classes.PointMeasures`).
 """
 
 from __future__ import annotations
@@ -120,7 +120,7 @@ def representative_counts(
 def point_effective_area(points: np.ndarray, masses: np.ndarray, *, neighbours: int = 16) -> float:
     """The area a discrete measure on scattered points effectively covers, 1 / integral(rho^2).
 
-    The counterpart of :func:`surfwbn.classes.effective_area` for points that carry no
+    The counterpart of :func:`surfwbn.transport.classes.effective_area` for points that carry no
     area of their own.
 
     The density rho at each point is estimated from its k nearest other points, as the

@@ -6,7 +6,7 @@ after grey removal) or the paper's CMY-RGB-K model, which also prints the second
 their own, so at most three inks cover any pixel. Each channel's coverage is a class
 density on the image rectangle (aspect ratio kept, longer side 1); the dots per class
 follow the channel's ink share, and all dots have the same size, so the union of the
-classes (equal masses, :attr:`~surfwbn.classes.ClassSpec.equal_sizes`) follows the total
+classes (equal masses, :attr:`~surfwbn.transport.classes.ClassSpec.equal_sizes`) follows the total
 coverage and is blue noise too.
 """
 
@@ -185,7 +185,7 @@ def stipple_image(
     Parameters
     ----------
     rgb : (rows, cols, 3) float array
-        The image, RGB in [0, 1], row 0 at the top (:func:`surfwbn.io.read_image`).
+        The image, RGB in [0, 1], row 0 at the top (:func:`surfwbn.exchange.images.read_image`).
     n : int
         Dots in all.
     model : {"rgb-cmyk-k", "cmyk"}

@@ -30,7 +30,7 @@ class Progress(IterationBar):
 
     Use as a context manager; pass :meth:`update` as the sampler's ``callback``. The stage
     lines of the set-up come from the handler :func:`surfwbn.cli.main` attaches
-    (:func:`surfwbn._progress.stage_lines`).
+    (:func:`surfwbn.progress.stage_lines`).
     """
 
 
@@ -181,7 +181,7 @@ def samples_picture(png, name: str, points, normals, classes, surface, *, square
 
 def check_png(path):
     """Check a ``--png`` path's extension before any work; its folder is checked with the
-    command's other outputs (:func:`surfwbn._atomic.outputs`)."""
+    command's other outputs (:func:`surfwbn.exchange.atomic.outputs`)."""
     if path is None:
         return None
     path = Path(path)

@@ -66,7 +66,7 @@ def render_samples_png(
     normals : (n, 3) float array, optional
         Hides samples on the far side in the matplotlib drawing.
     classes : (n,) int array, optional
-        Colours the samples by class (:data:`surfwbn.convert.CLASS_COLOURS`).
+        Colours the samples by class (:data:`surfwbn.render.palette.CLASS_COLOURS`).
     radii : (n,) float array, optional
         Sphere radius of each sample, in the points' units (placed objects); by default
         :func:`sample_radius`.

@@ -40,7 +40,7 @@ def surface_geometry(surface) -> dict[str, np.ndarray]:
 
     Parameters
     ----------
-    surface : surfwbn.surface.Surface or surfwbn.pointcloud.PointSurface
+    surface : surfwbn.mesh.surface.Surface or surfwbn.pointcloud.PointSurface
 
     Returns
     -------

@@ -313,7 +313,7 @@ def separate_close_pairs(
     problem : SamplingProblem
     state : SamplerState
     max_steps : int
-        Cap on push steps (:func:`surfwbn.separation.separate`).
+        Cap on push steps (:func:`surfwbn.transport.separation.separate`).
 
     Returns
     -------

@@ -46,11 +46,11 @@ def prepare(
         Samples per class (an int: one class), or a full class specification.
     config : SamplerConfig, optional
     density : density, or a list of one per class, optional
-        Target density (see :func:`surfwbn.density.density_masses`): a callable of
+        Target density (see :func:`surfwbn.transport.density.density_masses`): a callable of
         positions or one value per vertex (per point of a point cloud); one density serves
         every class; uniform when omitted.
     targets : PointMeasures, optional
-        Discrete class measures on given points (:func:`surfwbn.classes.point_measures`),
+        Discrete class measures on given points (:func:`surfwbn.transport.classes.point_measures`),
         instead of densities: the points are the quadrature (``quad_ratio`` is then
         unused) and each class is fitted to its own measure on them.
 
@@ -66,7 +66,7 @@ def prepare(
         has points, a point cloud has fewer than 4 N points, or closest-point projection
         or geodesic costs are asked for a point cloud.
     """
-    # the set-up's long, thin matrix products run on one BLAS thread (see surfwbn._threads)
+    # the set-up's long, thin matrix products run on one BLAS thread (see surfwbn.threads)
     with one_blas_thread():
         return _prepare(surface, counts, config, density=density, targets=targets)
 

@@ -64,7 +64,7 @@ class SamplingProblem:
         refers to the (k-1)-th.
     quad_trees : tuple of QuadTrees
         Per measure, the KD-trees of its quadrature points
-        (:func:`~surfwbn.cost.quad_trees`), built once for the neighbour searches
+        (:func:`~surfwbn.transport.cost.quad_trees`), built once for the neighbour searches
         (empty: built at each search).
     lines : FeatureLines or None
         Sharp feature lines that hold some samples (see ``SamplerConfig.feature_angle``).
@@ -78,7 +78,7 @@ class SamplingProblem:
         keeps to.
     beside_lines : (m,) bool array or None
         The quadrature points within a cost's cut-off radius of the lines, whose pairs
-        take the sharp crease's correction (:func:`~surfwbn.cost.crease_corrected_cost`).
+        take the sharp crease's correction (:func:`~surfwbn.transport.cost.crease_corrected_cost`).
     """
 
     surface: Surface | PointSurface
@@ -313,7 +313,7 @@ class SampleResult:
     def save(self, path: str | os.PathLike) -> Path:
         """Write the samples and :meth:`settings` to a file, atomically; returns its path.
 
-        Every format of :func:`surfwbn.io.save_samples`, by the extension: ``.npz``,
+        Every format of :func:`surfwbn.exchange.samples.save_samples`, by the extension: ``.npz``,
         ``.ply``, ``.xyz``, ``.csv``, ``.pcd``, ``.vtp``. Classes are written with several
         classes, where the format keeps them (not ``.xyz``).
         """

@@ -122,7 +122,7 @@ def initial_state(problem: SamplingProblem, seed: SeedLike = 0) -> SamplerState:
     -------
     SamplerState
     """
-    with one_blas_thread():  # long, thin matrix products (see surfwbn._threads)
+    with one_blas_thread():  # long, thin matrix products (see surfwbn.threads)
         return _initial_state(problem, seed)
 
 

@@ -143,7 +143,7 @@ def quad_trees(quad_points: np.ndarray, parts: int | None = None) -> QuadTrees:
         slices are compact regions and each tree is searched about as fast as a whole one.
     parts : int, optional
         Number of slices; by default one per KD-tree query thread
-        (:func:`surfwbn._threads.query_workers`), one for a small quadrature.
+        (:func:`surfwbn.threads.query_workers`), one for a small quadrature.
 
     Returns
     -------
@@ -496,7 +496,7 @@ def bend_factor(cos_angle: np.ndarray) -> np.ndarray:
     whatever the radius. Where a surface bends smoothly within the kernel's reach (a leg,
     an ear, a coarse mesh's facets standing for a rounded part) this is the path along it;
     across a sharp crease it is short of :func:`crease_factor` (1.23 against 2 at a right
-    angle), which the feature lines (:mod:`surfwbn.features`) handle. Between the two sides
+    angle), which the feature lines (:mod:`surfwbn.mesh.features`) handle. Between the two sides
     of a thin part (opposite normals) it is 2.47.
 
     Parameters

@@ -160,7 +160,7 @@ def darkness_density(rgb: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
     Parameters
     ----------
     rgb : (rows, cols, 3) float array
-        Colours in [0, 1], row 0 at the top (:func:`surfwbn.io.read_image`).
+        Colours in [0, 1], row 0 at the top (:func:`surfwbn.exchange.images.read_image`).
 
     Returns
     -------

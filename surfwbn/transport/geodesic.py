@@ -20,7 +20,7 @@ at most the quadrature spacing, with its edges, the straight lines between the t
 vertices opposite each interior edge once its triangles are unfolded into a plane, and
 each quadrature point joined to the nearby vertices of its own connected part that face
 its way. The edge length is the chord, stretched across a sharp crease by
-:func:`~surfwbn.cost.crease_factor` of the two normals, or the way round a fold tighter
+:func:`~surfwbn.transport.cost.crease_factor` of the two normals, or the way round a fold tighter
 than the spacing where that is longer. Edges follow the mesh's connectivity only, so the
 graph never jumps across a gap and separate components stay separate. Shortest paths in
 it are within 3 % of great circles on a sphere and of straight lines on a plane.
@@ -341,7 +341,7 @@ def surface_graph(
     edges of at most the quadrature spacing, its edges, the unfolded diagonals across its
     edges, and each quadrature point joined to the nearby vertices facing its way). The
     edge length is ``max(chord * sqrt(g), D_mesh / kappa - s_a - s_j)``: the chord,
-    stretched by :func:`~surfwbn.cost.crease_factor` g of the two normals across a sharp
+    stretched by :func:`~surfwbn.transport.cost.crease_factor` g of the two normals across a sharp
     crease, unless the path along the mesh, less the two points' shortest ways s onto
     the mesh, is longer (around a fold tighter than the spacing).
 

@@ -173,7 +173,7 @@ def geodesic_cost(
     ----------
     table : GeodesicTable
     cost : SparseCost
-        Squared Euclidean costs (:func:`~surfwbn.cost.euclidean_cost`) of the samples and
+        Squared Euclidean costs (:func:`~surfwbn.transport.cost.euclidean_cost`) of the samples and
         (a subset of) the quadrature points.
     samples : (n, 3) float array
     sample_normals : (n, 3) float array

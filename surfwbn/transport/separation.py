@@ -226,7 +226,7 @@ def separate(
     Parameters
     ----------
     projector : SurfaceProjector or MLSProjector
-        Returns points to the surface (see :func:`surfwbn.projection.project`).
+        Returns points to the surface (see :func:`surfwbn.mesh.projection.project`).
     points : (N, 3) float array
         Positions on the surface.
     normals : (N, 3) float array

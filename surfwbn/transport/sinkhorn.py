@@ -8,7 +8,7 @@ Solves the paper's Eq. 13 for one measure pair,
     \\min_{P \\geq 0} \\; \\langle C, P \\rangle + \\varepsilon \\sum_{jk} P_{jk} (\\log P_{jk} - 1)
     \\quad \\text{s.t.} \\quad P \\mathbf{1} = b, \\; P^\\top \\mathbf{1} = a,
 
-on the pairs kept in a :class:`~surfwbn.cost.SparseCost` (rows: quadrature points with masses
+on the pairs kept in a :class:`~surfwbn.transport.cost.SparseCost` (rows: quadrature points with masses
 ``b``; columns: samples with masses ``a``). The plan has the form
 P_jk = v_j K_jk u_k with K_jk = exp((g_j + f_k - C_jk) / eps) built from potentials f, g
 (log-domain stabilisation): each solve starts with an exact c-transform for g, iterates on
