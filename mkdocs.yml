@@ -21,10 +21,13 @@ nav:
   - API reference:
       - surfwbn: api/surfwbn.md
       - surfwbn.sampler: api/sampler.md
+      - surfwbn.mesh: api/mesh.md
       - surfwbn.pointcloud: api/pointcloud.md
+      - surfwbn.transport: api/transport.md
       - surfwbn.analysis: api/analysis.md
       - surfwbn.apps: api/apps.md
-      - surfwbn.io, surfwbn.convert: api/io.md
+      - surfwbn.render: api/render.md
+      - surfwbn.exchange, surfwbn.convert: api/exchange.md
 markdown_extensions:
   - toc:
       permalink: true
