@@ -7,8 +7,9 @@ one validating builder of each, :func:`~surfwbn.mesh.surface.make_surface` and
 
 The other way, :func:`samples_to_trimesh`, :func:`samples_to_open3d` and
 :func:`samples_to_pyvista` (``SampleResult.to_trimesh()`` and so on) hand samples to those
-libraries, with their normals, classes (also as colours,
-:data:`surfwbn.render.palette.CLASS_COLOURS`) and faces.
+libraries, with their normals, classes and faces, and as colours the mesh's colours at the
+samples (``SampleResult.colors``) where it has them, else the class colours
+(:data:`surfwbn.render.palette.CLASS_COLOURS`).
 
 Accepted inputs (:func:`surfwbn.as_surface` and :func:`surfwbn.sample` take a path too, read
 by :func:`surfwbn.exchange.load_surface`):
@@ -26,7 +27,10 @@ by :func:`surfwbn.exchange.load_surface`):
   normals, ``x y z nx ny nz`` per row, as in an XYZ file.
 
 Point clouds keep the normals they carry (Open3D normals, PyVista's active point normals or
-``Normals``, a trimesh cloud's ``metadata["normals"]`` or PLY ``nx ny nz``). The
+``Normals``, a trimesh cloud's ``metadata["normals"]`` or PLY ``nx ny nz``). Meshes keep
+their colours (:class:`~surfwbn.mesh.attributes.SurfaceColours`): a trimesh's vertex or
+face colours or base-colour texture (:func:`trimesh_colours`), an Open3D mesh's vertex
+colours, a PolyData's ``RGB`` or ``RGBA`` point data. The
 libraries are recognised by the module of the object's type, so none of them is imported
 unless such an object is passed.
 """
@@ -39,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from .mesh.attributes import SurfaceColours
 from .mesh.surface import Surface, make_surface, vertex_normals
 from .pointcloud import PointSurface, make_point_surface
 from .render.palette import class_colours
@@ -48,6 +53,7 @@ __all__ = [
     "ACCEPTED",
     "ply_vertex_properties",
     "ply_normals",
+    "trimesh_colours",
     "samples_to_trimesh",
     "samples_to_open3d",
     "samples_to_pyvista",
@@ -99,14 +105,17 @@ def as_surface(obj: Any, *, points: bool = False) -> Surface | PointSurface:
     if isinstance(obj, (Surface, PointSurface)):
         return _as_points(obj) if points and isinstance(obj, Surface) else obj
     library = _library_of(obj)
+    if library == "trimesh":
+        obj = _merged_scene_of(obj)
     if library is not None:
         vertices, faces, normals = _READERS[library](obj)
     else:
         vertices, faces, normals = _arrays_of(obj)
     if faces is None:
         return make_point_surface(vertices, normals)
-    surface = make_surface(vertices, faces)
-    return _as_points(surface) if points else surface
+    if points:
+        return _as_points(make_surface(vertices, faces))
+    return make_surface(vertices, faces, colours=None if library is None else _COLOURS[library](obj))
 
 
 def _library_of(obj: object) -> str | None:
@@ -178,6 +187,13 @@ def _from_trimesh(obj: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray |
     return vertices, None, None if normals is None else np.asarray(normals, dtype=np.float64)
 
 
+def _merged_scene_of(obj: Any) -> Any:
+    # a trimesh Scene's geometry as one mesh or cloud; any other trimesh object as it is
+    import trimesh
+
+    return _merged_scene(obj, trimesh) if isinstance(obj, trimesh.Scene) else obj
+
+
 def _merged_scene(scene: Any, trimesh: Any) -> Any:
     # the scene's geometry in world coordinates, as one mesh, or one cloud if it holds only clouds
     parts = list(scene.dump())
@@ -226,6 +242,91 @@ def _from_pyvista(obj: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray |
 _READERS = {"trimesh": _from_trimesh, "open3d": _from_open3d, "pyvista": _from_pyvista}
 
 
+def trimesh_colours(mesh: Any) -> SurfaceColours | None:
+    """The colours of a ``trimesh.Trimesh``: its vertex or face colours, or its base-colour texture.
+
+    A texture is a glTF PBR material's ``baseColorTexture`` times its ``baseColorFactor``, or
+    the image of a simple material (an OBJ's ``map_Kd``, whose ``Kd`` is left out as most
+    viewers do); a material without an image colours every face with its base colour
+    (``baseColorFactor`` or ``Kd``). Alpha is dropped; the grey placeholder trimesh makes for
+    texture coordinates without a material (an OBJ with no ``mtllib``) is no colour.
+
+    Returns
+    -------
+    SurfaceColours or None
+        None where the mesh has no colours of its own (trimesh's default grey).
+    """
+    visual = getattr(mesh, "visual", None)
+    kind = getattr(visual, "kind", None)
+    if kind == "vertex":
+        return SurfaceColours("vertex", values=np.asarray(visual.vertex_colors)[:, :3] / 255.0)
+    if kind == "face":
+        return SurfaceColours("face", values=np.asarray(visual.face_colors)[:, :3] / 255.0)
+    if kind != "texture":
+        return None
+    material = visual.material
+    image = getattr(material, "baseColorTexture", None)
+    factor = _unit_colour(getattr(material, "baseColorFactor", None))
+    if image is None and not hasattr(material, "baseColorTexture"):
+        image, factor = getattr(material, "image", None), None
+        if _is_placeholder(image):  # texture coordinates without a material: no colour
+            return None
+        if image is None:
+            factor = _unit_colour(getattr(material, "diffuse", None))
+    if image is None or visual.uv is None:
+        colour = np.ones(3) if factor is None else factor
+        return SurfaceColours("face", values=np.tile(colour, (len(mesh.faces), 1)))
+    pixels = np.asarray(image.convert("RGB") if hasattr(image, "convert") else image, dtype=np.uint8)
+    return SurfaceColours("texture", uv=np.asarray(visual.uv, dtype=np.float64), image=pixels, factor=factor)
+
+
+def _is_placeholder(image: Any) -> bool:
+    # the image trimesh makes up for texture coordinates that come without a material (an
+    # OBJ with vt lines and no mtllib)
+    from trimesh.visual.material import color_image
+
+    return image is not None and np.array_equal(np.asarray(image), np.asarray(color_image()))
+
+
+def _unit_colour(colour: Any) -> np.ndarray | None:
+    # an RGB(A) colour as RGB in [0, 1] (trimesh keeps 8-bit ones), None for none
+    if colour is None:
+        return None
+    colour = np.asarray(colour)
+    rgb = colour[:3].astype(np.float64)
+    return rgb / 255.0 if colour.dtype.kind in "ui" or rgb.max() > 1 else rgb
+
+
+def _open3d_colours(obj: Any) -> SurfaceColours | None:
+    if ".t." in type(obj).__module__ + ".":
+        if type(obj).__name__ == "TriangleMesh" and "colors" in obj.vertex:
+            return SurfaceColours("vertex", values=np.clip(obj.vertex.colors.numpy(), 0, 1))
+        return None
+    if type(obj).__name__ == "TriangleMesh" and obj.has_vertex_colors():
+        return SurfaceColours("vertex", values=np.clip(np.asarray(obj.vertex_colors), 0, 1))
+    return None
+
+
+def _pyvista_colours(obj: Any) -> SurfaceColours | None:
+    # 8-bit RGB(A) point data, as VTK's PLY reader names it
+    for name in ("RGB", "RGBA"):
+        if name in obj.point_data:
+            values = np.asarray(obj.point_data[name])
+            if values.ndim == 2 and values.shape[1] in (3, 4) and values.dtype == np.uint8:
+                return SurfaceColours("vertex", values=values[:, :3] / 255.0)
+    return None
+
+
+_COLOURS = {"trimesh": trimesh_colours, "open3d": _open3d_colours, "pyvista": _pyvista_colours}
+
+
+def _sample_rgb8(result: Any) -> np.ndarray:
+    # (n, 3) uint8: the mesh's colours at the samples where it has them, else the class colours
+    if getattr(result, "colors", None) is not None:
+        return np.round(np.clip(result.colors, 0, 1) * 255).astype(np.uint8)
+    return class_colours(result.classes)
+
+
 def ply_vertex_properties(loaded: object) -> dict[str, np.ndarray] | None:
     """The per-vertex properties of a PLY file as trimesh read it (``x``, ``nx``, ``class``, ...).
 
@@ -249,7 +350,7 @@ def ply_normals(loaded: object) -> np.ndarray | None:
 
 
 def samples_to_trimesh(result: Any) -> Any:
-    """Samples as a ``trimesh.PointCloud``, their class as its colour.
+    """Samples as a ``trimesh.PointCloud``, coloured by the mesh or by class.
 
     Parameters
     ----------
@@ -258,13 +359,13 @@ def samples_to_trimesh(result: Any) -> Any:
     Returns
     -------
     trimesh.PointCloud
-        Vertex colours from :data:`~surfwbn.render.palette.CLASS_COLOURS`; ``metadata``
-        holds ``normals`` (n, 3), ``classes`` (n,), ``face_index`` (n,) and ``settings``
-        (a dict).
+        Vertex colours ``result.colors`` where the mesh has colours, else those of the
+        classes (:data:`~surfwbn.render.palette.CLASS_COLOURS`); ``metadata`` holds
+        ``normals`` (n, 3), ``classes`` (n,), ``face_index`` (n,) and ``settings`` (a dict).
     """
     import trimesh
 
-    colours = np.column_stack([class_colours(result.classes), np.full(result.n, 255, dtype=np.uint8)])
+    colours = np.column_stack([_sample_rgb8(result), np.full(result.n, 255, dtype=np.uint8)])
     metadata = {
         "normals": np.asarray(result.normals),
         "classes": np.asarray(result.classes),
@@ -275,7 +376,7 @@ def samples_to_trimesh(result: Any) -> Any:
 
 
 def samples_to_open3d(result: Any, *, tensor: bool = False) -> Any:
-    """Samples as an Open3D point cloud with normals, their class as its colour.
+    """Samples as an Open3D point cloud with normals, coloured by the mesh or by class.
 
     Parameters
     ----------
@@ -285,7 +386,8 @@ def samples_to_open3d(result: Any, *, tensor: bool = False) -> Any:
         ``colors`` in [0, 1], and int32 (n, 1) attributes ``class`` and ``face_index``)
         instead of a legacy ``open3d.geometry.PointCloud``, which holds only points,
         normals and colours, so its classes are the colours of
-        :data:`~surfwbn.render.palette.CLASS_COLOURS`.
+        :data:`~surfwbn.render.palette.CLASS_COLOURS`. The colours are ``result.colors``
+        instead where the mesh has colours.
 
     Returns
     -------
@@ -293,7 +395,7 @@ def samples_to_open3d(result: Any, *, tensor: bool = False) -> Any:
     """
     import open3d as o3d
 
-    colours = class_colours(result.classes) / 255.0
+    colours = _sample_rgb8(result) / 255.0
     if tensor:
         cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(np.asarray(result.points, dtype=np.float64)))
         cloud.point.normals = o3d.core.Tensor(np.asarray(result.normals, dtype=np.float64))
@@ -317,8 +419,10 @@ def samples_to_pyvista(result: Any) -> Any:
     Returns
     -------
     pyvista.PolyData
-        Point data ``Normals`` (the active normals), ``class`` and ``face_index``; field
-        data ``settings`` (one JSON string).
+        Point data ``Normals`` (the active normals), ``class`` (the active scalars),
+        ``face_index`` and ``RGB`` (uint8: the mesh's colours at the samples where it has
+        them, else the class colours; ``plotter.add_mesh(cloud, scalars="RGB", rgb=True)``
+        shows them); field data ``settings`` (one JSON string).
     """
     import json
 
@@ -329,5 +433,7 @@ def samples_to_pyvista(result: Any) -> Any:
     cloud.point_data.active_normals_name = "Normals"
     cloud.point_data["class"] = np.asarray(result.classes, dtype=np.int32)
     cloud.point_data["face_index"] = np.asarray(result.face_index, dtype=np.int32)
+    cloud.point_data["RGB"] = _sample_rgb8(result)
+    cloud.point_data.active_scalars_name = "class"
     cloud.field_data["settings"] = [json.dumps(result.settings(), sort_keys=True, default=str)]
     return cloud

@@ -297,6 +297,12 @@ def test_save_refuses_an_unknown_format(two_classes, tmp_path):
     assert not list(tmp_path.iterdir())
 
 
+def _class_of_colour(rgb: np.ndarray) -> np.ndarray:
+    # the class whose palette colour each 8-bit colour is (-1 for none)
+    match = (np.asarray(rgb)[:, None, :3] == CLASS_COLOURS[None]).all(axis=2)
+    return np.where(match.any(axis=1), match.argmax(axis=1), -1)
+
+
 def test_files_read_by_open3d(two_classes, tmp_path):
     o3d = pytest.importorskip("open3d")
     for suffix in (".ply", ".pcd"):
@@ -304,6 +310,9 @@ def test_files_read_by_open3d(two_classes, tmp_path):
         legacy = o3d.io.read_point_cloud(str(path))
         np.testing.assert_allclose(np.asarray(legacy.points), two_classes.points, atol=1e-6)
         np.testing.assert_allclose(np.asarray(legacy.normals), two_classes.normals, atol=1e-6)
+        # the legacy reader knows no class property: the classes are its colours
+        colours = np.round(np.asarray(legacy.colors) * 255).astype(np.uint8)
+        np.testing.assert_array_equal(_class_of_colour(colours), two_classes.classes)
         tensor = o3d.t.io.read_point_cloud(str(path))
         np.testing.assert_array_equal(tensor.point["class"].numpy().ravel(), two_classes.classes)
 
@@ -312,6 +321,7 @@ def test_files_read_by_trimesh(two_classes, tmp_path):
     trimesh = pytest.importorskip("trimesh")
     cloud = trimesh.load(two_classes.save(tmp_path / "s.ply"))
     np.testing.assert_array_equal(cloud.vertices, two_classes.points)
+    np.testing.assert_array_equal(_class_of_colour(cloud.colors), two_classes.classes)
     vertex = cloud.metadata["_ply_raw"]["vertex"]["data"]
     np.testing.assert_array_equal(vertex["class"], two_classes.classes)
 
@@ -322,9 +332,44 @@ def test_files_read_by_pyvista(two_classes, tmp_path):
     np.testing.assert_array_equal(cloud.points, two_classes.points)
     np.testing.assert_allclose(cloud.point_data["Normals"], two_classes.normals, atol=1e-6)
     np.testing.assert_array_equal(cloud.point_data["class"], two_classes.classes)
+    assert cloud.point_data.active_scalars_name == "class"  # what a plot colours by
+    np.testing.assert_array_equal(_class_of_colour(cloud.point_data["RGB"]), two_classes.classes)
     assert cloud.n_verts == two_classes.n
-    ply = pyvista.read(two_classes.save(tmp_path / "s.ply"))  # VTK's PLY reader: float x y z only
+    # VTK's PLY reader keeps x y z, normals and colours only: the classes are the colours
+    ply = pyvista.read(two_classes.save(tmp_path / "s.ply"))
     np.testing.assert_allclose(ply.points, two_classes.points, atol=1e-6)
+    np.testing.assert_array_equal(_class_of_colour(ply.point_data["RGB"]), two_classes.classes)
+
+
+def test_one_class_writes_no_colours(path_samples, tmp_path):
+    for suffix in (".ply", ".vtp", ".npz"):
+        assert load_samples(path_samples.save(tmp_path / f"one{suffix}")).colors is None
+
+
+def test_mesh_colours_win_and_the_class_keeps_its_property(tmp_path):
+    # two classes on a vertex-coloured mesh: the files' colours are the mesh's, the class
+    # is in its own property for every reader that keeps one
+    trimesh = pytest.importorskip("trimesh")
+    ball = trimesh.creation.icosphere(subdivisions=2)
+    ball.visual.vertex_colors = np.column_stack(
+        [np.round(255 * (1 + ball.vertices) / 2), np.full(len(ball.vertices), 255)]
+    ).astype(np.uint8)
+    result = surfwbn.sample(ball, [40, 30], seed=0, max_iter=2)
+    rgb8 = np.round(255 * result.colors).astype(np.uint8)
+    assert (_class_of_colour(rgb8) == -1).mean() > 0.9  # not the palette's
+    o3d = pytest.importorskip("open3d")
+    pyvista = pytest.importorskip("pyvista")
+    for suffix in (".ply", ".pcd"):
+        path = str(result.save(tmp_path / f"s{suffix}"))
+        np.testing.assert_allclose(np.asarray(o3d.io.read_point_cloud(path).colors), rgb8 / 255)
+        np.testing.assert_array_equal(
+            o3d.t.io.read_point_cloud(path).point["class"].numpy().ravel(), result.classes
+        )
+    np.testing.assert_array_equal(trimesh.load(tmp_path / "s.ply").colors[:, :3], rgb8)
+    np.testing.assert_array_equal(pyvista.read(tmp_path / "s.ply").point_data["RGB"], rgb8)
+    vtp = pyvista.read(result.save(tmp_path / "s.vtp"))
+    np.testing.assert_array_equal(vtp.point_data["RGB"], rgb8)
+    np.testing.assert_array_equal(vtp.point_data["class"], result.classes)
 
 
 def test_settings_with_dashes_survive_the_vtp_comment(tmp_path):

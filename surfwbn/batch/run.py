@@ -182,6 +182,7 @@ def _write_output(target: Path, samples: ShapeSamples, settings: BatchSettings) 
             samples.face_index,
             classes=samples.classes,
             settings=samples.file_settings,
+            colors=samples.colors,
         )
     except Exception as error:  # one output that cannot be written must not stop the batch
         return dataclasses.replace(samples, error=f"could not write the output: {one_line(error)}")

@@ -46,6 +46,8 @@ class ShapeSamples:
         One-line message when the shape failed.
     classes : (n,) int array or None
         Class of each sample with several classes; None with one (or on failure).
+    colors : (n, 3) float array or None
+        The mesh's colours at the samples where it has them (``SampleResult.colors``).
     """
 
     points: np.ndarray | None
@@ -59,6 +61,7 @@ class ShapeSamples:
     worker: str | None = None
     error: str | None = None
     classes: np.ndarray | None = None
+    colors: np.ndarray | None = None
 
     @classmethod
     def failure(
@@ -198,6 +201,7 @@ def sample_shape(
         normals=result.normals,
         face_index=result.face_index,
         classes=result.classes if settings.n_classes > 1 else None,
+        colors=result.colors,
         quality=quality,
         normalization=normalization,
         file_settings=file_settings,

@@ -23,8 +23,8 @@ __all__ = [
     "read_ply_vertices",
 ]
 
-#: Read through trimesh: OBJ, PLY, STL, OFF and GLB (a scene's meshes merged into one).
-MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")
+#: Read through trimesh: OBJ, PLY, STL, OFF, GLB and glTF (a scene's meshes merged into one).
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 #: Read through PyVista (the ``viewer`` extra): legacy VTK and VTK XML PolyData.
 VTK_SUFFIXES = (".vtk", ".vtp")
 

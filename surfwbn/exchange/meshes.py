@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..convert import trimesh_colours
 from ..mesh.surface import Surface, make_surface
 from ..pointcloud import PointSurface
 from ._readers import MESH_SUFFIXES, VTK_SUFFIXES, load_trimesh, load_vtk, read_ply_vertices
@@ -50,7 +51,8 @@ def load_surface(path: str | os.PathLike, *, points: bool = False) -> Surface | 
     Parameters
     ----------
     path : str or path-like
-        An OBJ, PLY, STL, OFF or GLB mesh (scenes are merged into one mesh), or a VTK
+        An OBJ, PLY, STL, OFF, GLB or glTF mesh (scenes are merged into one mesh; vertex
+        or face colours, or a base-colour texture, are kept as ``Surface.colours``), or a VTK
         ``.vtk``/``.vtp`` PolyData through PyVista (the ``viewer`` extra); a PLY, OBJ, OFF,
         VTK file without faces, a PCD or an XYZ file is read as a point cloud
         (:func:`load_point_surface`).
@@ -95,7 +97,7 @@ def _read_trimesh(path: Path, points: bool) -> Surface | PointSurface:
             raise ValueError(f"{path}: the file has neither faces nor points")
         return load_point_surface(path)
     try:
-        return make_surface(np.asarray(loaded.vertices), np.asarray(faces))
+        return make_surface(np.asarray(loaded.vertices), np.asarray(faces), colours=trimesh_colours(loaded))
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from None
 

@@ -75,6 +75,7 @@ POINT_READERS: dict[str, Callable[[Path], tuple[np.ndarray, np.ndarray | None]]]
     ".off": _read_vertices,
     ".stl": _read_vertices,
     ".glb": _read_vertices,
+    ".gltf": _read_vertices,
 }
 
 #: The point-cloud formats (a mesh file gives its vertices).

@@ -1,16 +1,27 @@
 """Samples in files: written in the format of the extension, read back with their classes and settings.
 
 - ``.npz``: arrays ``points`` (n, 3), ``normals`` (n, 3), ``face_index`` (n,), optionally
-  ``classes`` (n,), and ``settings`` (a JSON string of the run's parameters);
+  ``classes`` (n,) and ``colors`` (n, 3) uint8, and ``settings`` (a JSON string of the
+  run's parameters);
 - ``.ply``: binary little-endian vertices with ``x y z`` (double), ``nx ny nz`` (float),
-  ``face_index`` (int) and optionally ``class`` (int); settings in a header comment;
+  ``face_index`` (int) and optionally ``red green blue`` (uchar) and ``class`` (int);
+  settings in a header comment;
 - ``.xyz``: text, one ``x y z nx ny nz`` line per sample;
-- ``.csv``: text with a header ``x,y,z,nx,ny,nz,face_index[,class]``;
+- ``.csv``: text with a header ``x,y,z,nx,ny,nz,face_index[,red,green,blue][,class]``;
 - ``.pcd``: binary PCD with fields ``x y z normal_x normal_y normal_z`` (float, the PCD
-  convention that Open3D's legacy reader needs), ``face_index`` and optionally ``class``
-  (int); settings in a header comment;
+  convention that Open3D's legacy reader needs), ``face_index``, optionally ``rgb`` (PCL's
+  packed colour) and ``class`` (int); settings in a header comment;
 - ``.vtp``: VTK XML PolyData of vertex cells with point data ``Normals``, ``face_index``
-  and optionally ``class``; settings in an XML comment.
+  and optionally ``RGB`` (uint8) and ``class``; the active scalars (what PyVista colours
+  by) are ``class`` with several classes, else ``RGB``; settings in an XML comment.
+
+Colours are written where the samples have them: the mesh's colours at the samples, or
+else, with several classes, the class colours of the pictures
+(:data:`~surfwbn.render.palette.CLASS_COLOURS`), so that the readers that know no
+``class`` property (Open3D's legacy reader, VTK's PLY reader, trimesh's colours) still
+show the classes. The class itself is always in its own property: where the samples have
+the mesh's colours, the colours are the mesh's and the ``class`` property alone tells the
+classes.
 
 Each format is one reader and one writer in :data:`SAMPLE_READERS` and
 :data:`SAMPLE_WRITERS`, by extension. Every write goes to a temporary file in the target
@@ -29,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..render.palette import class_colours
 from ._readers import read_ply_vertices
 from .atomic import atomic_write, check_destination
 from .paths import check_suffix, readable_file
@@ -58,6 +70,8 @@ class SampleSet:
     classes : (n,) int array or None
     settings : dict
         The parameters stored with the samples (empty for text formats).
+    colors : (n, 3) uint8 array or None
+        RGB colours where the file holds them.
     """
 
     points: np.ndarray
@@ -65,6 +79,7 @@ class SampleSet:
     face_index: np.ndarray | None
     classes: np.ndarray | None
     settings: dict
+    colors: np.ndarray | None = None
 
 
 def _integer_classes(path: Path, values: np.ndarray | None) -> np.ndarray | None:
@@ -84,6 +99,7 @@ def _integer_classes(path: Path, values: np.ndarray | None) -> np.ndarray | None
 def _read_text_samples(path: Path, suffix: str) -> SampleSet:
     """``.xyz`` (``x y [z [nx ny nz]]`` by position) or ``.csv`` (columns by header name)."""
     names: list[str] = []
+    colors = None
     if suffix == ".csv":
         with open(path) as handle:
             first = handle.readline()
@@ -103,6 +119,8 @@ def _read_text_samples(path: Path, suffix: str) -> SampleSet:
         normals = np.column_stack([column(a) for a in ("nx", "ny", "nz")]) if "nx" in names else None
         face_index = column("face_index")
         classes = column("class") if "class" in names else column("classes")
+        if {"red", "green", "blue"} <= set(names):
+            colors = _rgb8(path, np.column_stack([column(c) for c in ("red", "green", "blue")]))
     else:
         if table.shape[1] not in (2, 3, 6, 7, 8):
             raise ValueError(
@@ -114,7 +132,23 @@ def _read_text_samples(path: Path, suffix: str) -> SampleSet:
         face_index = table[:, 6] if table.shape[1] >= 7 else None
         classes = table[:, 7] if table.shape[1] >= 8 else None
     face_index = None if face_index is None else face_index.astype(np.int64)
-    return SampleSet(points, normals, face_index, _integer_classes(path, classes), {})
+    return SampleSet(points, normals, face_index, _integer_classes(path, classes), {}, colors)
+
+
+def _rgb8(path: Path, values: np.ndarray | None) -> np.ndarray | None:
+    """Colour columns as (n, 3) uint8: 8-bit integers, or floats in [0, 1] (Open3D's)."""
+    if values is None:
+        return None
+    values = np.asarray(values)
+    if values.ndim != 2 or values.shape[1] < 3:
+        raise ValueError(f"{path}: colours must have 3 columns, got shape {values.shape}")
+    values = values[:, :3]
+    if values.dtype.kind == "f":
+        if not np.isfinite(values).all():
+            raise ValueError(f"{path}: the colour columns hold NaN or infinite values")
+        if values.max(initial=0) <= 1:
+            values = np.round(values * 255)
+    return np.clip(values, 0, 255).astype(np.uint8)
 
 
 def _is_number(text: str) -> bool:
@@ -147,6 +181,7 @@ def _read_library_samples(path: Path, suffix: str) -> SampleSet:
             raise ValueError("no points in the file")
         columns = {name: cloud.point[name].numpy() for name in cloud.point}
         points, normals = columns["positions"], columns.get("normals")
+        colors = columns.get("colors")
         settings = _stored_settings(path, "# surfwbn ", "")
     else:
         try:
@@ -156,6 +191,7 @@ def _read_library_samples(path: Path, suffix: str) -> SampleSet:
         data = pyvista.read(path)
         columns = {name: np.asarray(data.point_data[name]) for name in data.point_data}
         points, normals = np.asarray(data.points), columns.get("Normals")
+        colors = columns.get("RGB", columns.get("RGBA"))
         settings = _stored_settings(path, "<!-- surfwbn ", " -->")
     face_index = columns.get("face_index")
     return SampleSet(
@@ -164,6 +200,7 @@ def _read_library_samples(path: Path, suffix: str) -> SampleSet:
         None if face_index is None else np.asarray(face_index).ravel().astype(np.int64),
         _integer_classes(path, columns.get("class")),
         settings,
+        _rgb8(path, colors),
     )
 
 
@@ -174,7 +211,8 @@ def _read_npz(path: Path) -> SampleSet:
         if get("points") is None:
             raise ValueError(f"no 'points' array (it has: {', '.join(data.files) or 'none'})")
         classes = _integer_classes(path, get("classes"))
-        return SampleSet(get("points"), get("normals"), get("face_index"), classes, settings)
+        colors = _rgb8(path, get("colors"))
+        return SampleSet(get("points"), get("normals"), get("face_index"), classes, settings, colors)
 
 
 def _read_ply(path: Path) -> SampleSet:
@@ -192,7 +230,10 @@ def _read_ply(path: Path) -> SampleSet:
     if "surfwbn " in comment:
         settings = json.loads(comment.split("surfwbn ", 1)[1])
     classes = _integer_classes(path, columns.get("class"))
-    return SampleSet(points, normals, columns.get("face_index"), classes, settings)
+    colors = None
+    if {"red", "green", "blue"} <= set(columns):
+        colors = _rgb8(path, np.column_stack([columns[c] for c in ("red", "green", "blue")]))
+    return SampleSet(points, normals, columns.get("face_index"), classes, settings, colors)
 
 
 #: The reader of each sample format, by extension: ``reader(path) -> SampleSet``.
@@ -214,7 +255,7 @@ def load_samples(path: str | os.PathLike) -> SampleSet:
     names its columns (``x``, ``y``, optional ``z``, ``nx ny nz``, ``face_index``,
     ``class``) or that has none (columns by position, as ``.xyz``), a ``.pcd`` (read by
     Open3D) or ``.vtp`` (read by PyVista) with point attributes ``normals``/``Normals``,
-    ``face_index`` and ``class`` where present.
+    ``face_index``, colours and ``class`` where present.
 
     Parameters
     ----------
@@ -236,7 +277,7 @@ def load_samples(path: str | os.PathLike) -> SampleSet:
     reader = SAMPLE_READERS.get(suffix)
     if reader is None:
         raise ValueError(
-            f"{path}: unsupported sample format {suffix!r} (expected one of {', '.join(SAMPLE_SUFFIXES)})"
+            f"{path}: unsupported sample format {suffix!r} (expected one of {', '.join(SAMPLE_READERS)})"
         )
     try:
         return reader(path)
@@ -245,7 +286,12 @@ def load_samples(path: str | os.PathLike) -> SampleSet:
 
 
 def _write_ply(handle, columns: Mapping[str, np.ndarray], comment: str) -> None:
-    kinds = {np.dtype(np.float64): "double", np.dtype(np.float32): "float", np.dtype(np.int32): "int"}
+    kinds = {
+        np.dtype(np.float64): "double",
+        np.dtype(np.float32): "float",
+        np.dtype(np.int32): "int",
+        np.dtype(np.uint8): "uchar",
+    }
     n = len(next(iter(columns.values())))
     header = ["ply", "format binary_little_endian 1.0", f"comment {comment}", f"element vertex {n}"]
     header += [f"property {kinds[array.dtype]} {name}" for name, array in columns.items()]
@@ -259,12 +305,17 @@ def _write_ply(handle, columns: Mapping[str, np.ndarray], comment: str) -> None:
 
 
 def _write_pcd(
-    handle, points: np.ndarray, normals: np.ndarray, faces: np.ndarray, classes, comment: str
+    handle, points: np.ndarray, normals: np.ndarray, faces: np.ndarray, classes, comment: str, colors=None
 ) -> None:
-    # binary PCD v0.7; float32 positions and normals, as PCL writes them and Open3D reads them
+    # binary PCD v0.7; float32 positions and normals, as PCL writes them and Open3D reads them;
+    # colours as PCL's rgb, the bytes 0x00RRGGBB of a little-endian float
     columns = {a: points[:, i].astype(np.float32) for i, a in enumerate("xyz")}
     columns.update({f"normal_{a}": normals[:, i].astype(np.float32) for i, a in enumerate("xyz")})
     columns["face_index"] = faces
+    if colors is not None:
+        rgb = colors.astype(np.uint32)
+        packed = (rgb[:, 0] << 16) | (rgb[:, 1] << 8) | rgb[:, 2]
+        columns["rgb"] = packed.astype("<u4").view("<f4")
     if classes is not None:
         columns["class"] = np.asarray(classes, dtype=np.int32)
     header = [
@@ -289,7 +340,7 @@ def _write_pcd(
     handle.write(table.tobytes())
 
 
-_VTK_TYPES = {"f8": "Float64", "f4": "Float32", "i4": "Int32", "i8": "Int64"}
+_VTK_TYPES = {"f8": "Float64", "f4": "Float32", "i4": "Int32", "i8": "Int64", "u1": "UInt8"}
 
 
 def _vtk_array(array: np.ndarray, name: str | None = None) -> str:
@@ -303,14 +354,24 @@ def _vtk_array(array: np.ndarray, name: str | None = None) -> str:
 
 
 def _write_vtp(
-    handle, points: np.ndarray, normals: np.ndarray, faces: np.ndarray, classes, comment: str
+    handle,
+    points: np.ndarray,
+    normals: np.ndarray,
+    faces: np.ndarray,
+    classes,
+    comment: str,
+    colors=None,
+    active: str | None = None,
 ) -> None:
     # VTK XML PolyData, one vertex cell per sample; "--" may not appear in an XML comment, and
     # in JSON it can only be inside a string, where the escape reads back the same
     n = len(points)
     point_data = {"Normals": normals, "face_index": faces}
+    if colors is not None:
+        point_data["RGB"] = colors
     if classes is not None:
         point_data["class"] = np.asarray(classes, dtype=np.int32)
+    scalars = f' Scalars="{active}"' if active in point_data else ""
     lines = [
         '<?xml version="1.0"?>',
         "<!-- " + comment.replace("--", "-\\u002d") + " -->",
@@ -318,7 +379,7 @@ def _write_vtp(
         "<PolyData>",
         f'<Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" '
         'NumberOfPolys="0">',
-        '<PointData Normals="Normals">',
+        f'<PointData Normals="Normals"{scalars}>',
         *(_vtk_array(array, name) for name, array in point_data.items()),
         "</PointData>",
         "<Points>",
@@ -335,29 +396,36 @@ def _write_vtp(
     handle.write(("\n".join(lines) + "\n").encode("ascii"))
 
 
-def _save_npz(handle, points, normals, faces, classes, settings_json: str) -> None:
+def _save_npz(handle, points, normals, faces, classes, settings_json: str, colors=None) -> None:
     arrays = dict(points=points, normals=normals, face_index=faces, settings=np.array(settings_json))
     if classes is not None:
         arrays["classes"] = np.asarray(classes, dtype=np.int32)
+    if colors is not None:
+        arrays["colors"] = colors
     np.savez(handle, **arrays)
 
 
-def _save_ply(handle, points, normals, faces, classes, settings_json: str) -> None:
+def _save_ply(handle, points, normals, faces, classes, settings_json: str, colors=None) -> None:
     columns = {"x": points[:, 0], "y": points[:, 1], "z": points[:, 2]}
     columns.update({f"n{a}": normals[:, i].astype(np.float32) for i, a in enumerate("xyz")})
     columns["face_index"] = faces
+    if colors is not None:
+        columns.update({name: colors[:, i] for i, name in enumerate(("red", "green", "blue"))})
     if classes is not None:
         columns["class"] = np.asarray(classes, dtype=np.int32)
     _write_ply(handle, columns, "surfwbn " + settings_json)
 
 
-def _save_xyz(handle, points, normals, faces, classes, settings_json: str) -> None:
+def _save_xyz(handle, points, normals, faces, classes, settings_json: str, colors=None) -> None:
     np.savetxt(handle, np.column_stack([points, normals]), fmt="%.17g")
 
 
-def _save_csv(handle, points, normals, faces, classes, settings_json: str) -> None:
+def _save_csv(handle, points, normals, faces, classes, settings_json: str, colors=None) -> None:
     names = ["x", "y", "z", "nx", "ny", "nz", "face_index"]
     table = [points, normals, faces[:, None]]
+    if colors is not None:
+        names += ["red", "green", "blue"]
+        table.append(colors)
     if classes is not None:
         names.append("class")
         table.append(np.asarray(classes)[:, None])
@@ -365,16 +433,19 @@ def _save_csv(handle, points, normals, faces, classes, settings_json: str) -> No
     np.savetxt(handle, np.column_stack(table), fmt=fmt, delimiter=",", header=",".join(names), comments="")
 
 
-def _save_pcd(handle, points, normals, faces, classes, settings_json: str) -> None:
-    _write_pcd(handle, points, normals, faces, classes, "surfwbn " + settings_json)
+def _save_pcd(handle, points, normals, faces, classes, settings_json: str, colors=None) -> None:
+    _write_pcd(handle, points, normals, faces, classes, "surfwbn " + settings_json, colors)
 
 
-def _save_vtp(handle, points, normals, faces, classes, settings_json: str) -> None:
-    _write_vtp(handle, points, normals, faces, classes, "surfwbn " + settings_json)
+def _save_vtp(handle, points, normals, faces, classes, settings_json: str, colors=None) -> None:
+    # the class is what PyVista shows by default, else the colours
+    active = "RGB" if classes is None else "class"
+    _write_vtp(handle, points, normals, faces, classes, "surfwbn " + settings_json, colors, active)
 
 
 #: The writer of each sample format, by extension: ``writer(handle, points, normals,
-#: face_index, classes, settings_json)`` onto an open binary file.
+#: face_index, classes, settings_json, colors)`` onto an open binary file (``colors``: (n, 3)
+#: uint8 or None).
 SAMPLE_WRITERS: dict[str, Callable[..., None]] = {
     ".npz": _save_npz,
     ".ply": _save_ply,
@@ -396,6 +467,7 @@ def save_samples(
     *,
     classes: np.ndarray | None = None,
     settings: Mapping[str, object] | None = None,
+    colors: np.ndarray | None = None,
 ) -> Path:
     """Write samples atomically in the format given by the extension.
 
@@ -411,20 +483,36 @@ def save_samples(
         Class of each sample.
     settings : mapping, optional
         Parameters of the run, stored in ``.npz``, ``.ply``, ``.pcd`` and ``.vtp`` files.
+    colors : (n, 3) array, optional
+        The samples' own colours (the mesh's at the samples), RGB as floats in [0, 1] or
+        8-bit integers; without them, the class colours are written where there are
+        classes. Not written to ``.xyz``.
 
     Returns
     -------
     pathlib.Path
         The written file.
+
+    Raises
+    ------
+    ValueError
+        An unknown extension, or colours of another shape than (n, 3).
     """
     path = check_output_path(path)
     points = np.asarray(points, dtype=np.float64)
     n = len(points)
     normals = np.asarray(normals, dtype=np.float64)
     faces = np.full(n, -1, dtype=np.int32) if face_index is None else np.asarray(face_index, dtype=np.int32)
+    if colors is not None:
+        colors = np.asarray(colors)
+        if colors.shape != (n, 3):
+            raise ValueError(f"colors must have shape ({n}, 3), got {colors.shape}")
+        colors = _rgb8(path, colors)
+    elif classes is not None:
+        colors = class_colours(classes)
     settings_json = json.dumps(dict(settings or {}), sort_keys=True, default=str)
     with atomic_write(path) as handle:
-        SAMPLE_WRITERS[path.suffix.lower()](handle, points, normals, faces, classes, settings_json)
+        SAMPLE_WRITERS[path.suffix.lower()](handle, points, normals, faces, classes, settings_json, colors)
     return path
 
 

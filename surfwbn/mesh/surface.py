@@ -9,6 +9,7 @@ import numpy as np
 
 from .._validate import points_array, positive_float
 from . import _kernels
+from .attributes import SurfaceColours, check_colours
 
 __all__ = [
     "Surface",
@@ -53,6 +54,9 @@ class Surface:
         squared bounding-box diagonal).
     dropped_area : float
         Their total area.
+    colours : SurfaceColours or None
+        The colour of the surface (vertex or face colours, or a texture) where the mesh has
+        one; sampled into ``SampleResult.colors``.
     """
 
     vertices: np.ndarray
@@ -64,6 +68,7 @@ class Surface:
     planar_extent: tuple[float, float] | None = None
     dropped_faces: int = 0
     dropped_area: float = 0.0
+    colours: SurfaceColours | None = None
 
     @property
     def centre(self) -> np.ndarray:
@@ -124,7 +129,11 @@ def _triangle_cross(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def make_surface(
-    vertices: object, faces: object, *, planar_extent: tuple[float, float] | None = None
+    vertices: object,
+    faces: object,
+    *,
+    planar_extent: tuple[float, float] | None = None,
+    colours: SurfaceColours | None = None,
 ) -> Surface:
     """Validate a triangle mesh and build a :class:`Surface`.
 
@@ -138,6 +147,8 @@ def make_surface(
         duplicate vertices and several connected components are fine.
     planar_extent : (float, float), optional
         Set by :func:`planar_rectangle` only (see :class:`Surface`).
+    colours : SurfaceColours, optional
+        The mesh's colours: per vertex, per face of ``faces`` or a texture.
 
     Returns
     -------
@@ -147,7 +158,8 @@ def make_surface(
     ------
     ValueError
         If there are no faces, an index is out of range, a coordinate is NaN or infinite,
-        the total area is zero, or the dropped faces hold more than 1 % of the area.
+        the total area is zero, the dropped faces hold more than 1 % of the area, or the
+        colours do not fit the mesh (:func:`~surfwbn.mesh.attributes.check_colours`).
     """
     vertex_array = points_array(vertices, "vertices")
     face_array = np.asarray(faces)
@@ -179,6 +191,8 @@ def make_surface(
     areas = 0.5 * double_area[keep]
     dropped_area = float(0.5 * double_area[~keep].sum())
     _check_dropped(int((~keep).sum()), dropped_area, dropped_area + float(areas.sum()))
+    if colours is not None:
+        colours = check_colours(colours, len(vertex_array), len(face_array))
     return Surface(
         vertices=vertex_array,
         faces=face_array[keep],
@@ -189,6 +203,7 @@ def make_surface(
         planar_extent=planar_extent,
         dropped_faces=int((~keep).sum()),
         dropped_area=dropped_area,
+        colours=colours,
     )
 
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from .._geometry import hex_spacing
 from .._version import package_version
+from ..mesh.attributes import interpolate_at
 from ..mesh.features import FeatureLines
 from ..mesh.projection import MLSProjector, SurfaceProjector
 from ..mesh.surface import Surface
@@ -190,7 +191,8 @@ class SampleResult:
     """Blue-noise samples on a surface.
 
     The samples go to other libraries with :meth:`to_trimesh`, :meth:`to_open3d` and
-    :meth:`to_pyvista`, and to a file with :meth:`save`.
+    :meth:`to_pyvista`, and to a file with :meth:`save`; values given at a mesh's vertices
+    come to the samples with :meth:`interpolate`.
 
     Attributes
     ----------
@@ -235,8 +237,16 @@ class SampleResult:
     source : str or None
         Absolute path of the file sampled; None for a surface given as an object.
     surface : Surface, PointSurface or None
-        The surface sampled, as given or read from ``source`` (None for a result made from
-        a state, as the viewer does).
+        The surface sampled, as given or read from ``source`` (for a result made from a
+        state, as the viewer does, the problem's surface).
+    barycentric : (N, 3) float array or None
+        Barycentric coordinates of each sample in its face ``face_index``, in the order of
+        that face's vertices (non-negative, summing to 1); None on a point cloud, whose
+        samples lie on no face.
+    colors : (N, 3) float array or None
+        RGB in [0, 1] of the mesh at each sample, where the mesh has colours
+        (``Surface.colours``: vertex or face colours, or a base-colour texture); None
+        otherwise, and on a point cloud.
     """
 
     points: np.ndarray
@@ -260,6 +270,8 @@ class SampleResult:
     dropped_area: float = 0.0
     source: str | None = None
     surface: Surface | PointSurface | None = None
+    barycentric: np.ndarray | None = None
+    colors: np.ndarray | None = None
 
     def __repr__(self) -> str:
         counts = ", ".join(map(str, self.spec.counts))
@@ -267,6 +279,55 @@ class SampleResult:
             f"SampleResult(n={self.n}, classes=[{counts}], iterations={self.iterations}, "
             f"converged={self.converged}, area={self.area:.6g}, seed={self.seed})"
         )
+
+    def interpolate(self, values: object) -> np.ndarray:
+        """Values given at the mesh's vertices, at the samples, by their barycentric weights.
+
+        Parameters
+        ----------
+        values : (n_v, ...) array_like
+            One value of any shape per vertex of ``surface.vertices`` (the vertices in the
+            order the mesh was read or given in): a scalar field, texture coordinates,
+            colours, a feature vector.
+
+        Returns
+        -------
+        (N, ...) float array
+            ``sum_k barycentric[:, k] * values[v_k]`` over the vertices v_k of each
+            sample's face.
+
+        Raises
+        ------
+        ValueError
+            For the samples of a point cloud (they lie on no face), a result without its
+            surface, or values with another number of rows than the mesh has vertices.
+        TypeError
+            For values that are not real numbers.
+
+        Examples
+        --------
+        >>> import surfwbn
+        >>> square = surfwbn.unit_square()
+        >>> result = surfwbn.sample(square, 50, seed=0, max_iter=2)
+        >>> x = result.interpolate(square.vertices[:, 0])  # x is linear on every face
+        >>> bool(np.allclose(x, result.points[:, 0]))
+        True
+        """
+        if self.barycentric is None or not isinstance(self.surface, Surface):
+            raise ValueError(
+                "interpolate needs samples of a mesh: these lie on a point cloud, on no face "
+                "(barycentric is None)"
+            )
+        array = np.asarray(values)
+        if not (np.issubdtype(array.dtype, np.number) or array.dtype == bool) or np.iscomplexobj(array):
+            raise TypeError(f"values must be real numbers, one per vertex, got dtype {array.dtype}")
+        n_vertices = len(self.surface.vertices)
+        if array.ndim == 0 or len(array) != n_vertices:
+            raise ValueError(
+                f"values must have one row per vertex of the mesh ({n_vertices}), got shape {array.shape}"
+            )
+        kept = np.searchsorted(self.surface.source_face, self.face_index)
+        return interpolate_at(array.astype(np.float64), self.surface.faces[kept], self.barycentric)
 
     @property
     def n(self) -> int:
@@ -306,6 +367,8 @@ class SampleResult:
             converged=self.converged,
             version=package_version(),
         )
+        if self.colors is not None and isinstance(self.surface, Surface) and self.surface.colours is not None:
+            values["colors"] = f"mesh {self.surface.colours.kind} colours"
         if self.source is not None:
             values["source"] = self.source
         return values
@@ -315,13 +378,20 @@ class SampleResult:
 
         Every format of :func:`surfwbn.exchange.samples.save_samples`, by the extension: ``.npz``,
         ``.ply``, ``.xyz``, ``.csv``, ``.pcd``, ``.vtp``. Classes are written with several
-        classes, where the format keeps them (not ``.xyz``).
+        classes, where the format keeps them (not ``.xyz``); colours are :attr:`colors`
+        where the mesh has them, else the class colours with several classes.
         """
         from ..exchange.samples import save_samples
 
         classes = self.classes if self.spec.n_classes > 1 else None
         return save_samples(
-            path, self.points, self.normals, self.face_index, classes=classes, settings=self.settings()
+            path,
+            self.points,
+            self.normals,
+            self.face_index,
+            classes=classes,
+            settings=self.settings(),
+            colors=self.colors,
         )
 
     def to_trimesh(self):

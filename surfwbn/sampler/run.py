@@ -12,6 +12,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .._validate import random_generator
+from ..mesh.attributes import barycentric_coordinates, colours_at
 from ..mesh.surface import Surface, flipped_edges
 from ..pointcloud import PointSurface
 from ..progress import stage
@@ -233,9 +234,16 @@ def result_from_state(
     Returns
     -------
     SampleResult
-        Face indices refer to the input mesh's face list.
+        Face indices refer to the input mesh's face list; its surface is the problem's.
     """
     surface = problem.surface
+    barycentric = colors = None
+    if isinstance(surface, Surface):
+        corners = surface.faces[state.face_index]
+        barycentric = barycentric_coordinates(surface.vertices[corners], state.points)
+        if surface.colours is not None:
+            faces = surface.source_face[state.face_index]
+            colors = colours_at(surface.colours, corners, faces, barycentric)
     return SampleResult(
         points=state.points,
         normals=state.normals,
@@ -255,4 +263,7 @@ def result_from_state(
         area=surface.area,
         on_features=np.zeros(problem.n, dtype=bool) if problem.held is None else problem.held,
         separated=separated,
+        surface=surface,
+        barycentric=barycentric,
+        colors=colors,
     )
