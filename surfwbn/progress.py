@@ -54,27 +54,43 @@ def stage(name: str) -> Iterator[None]:
 #: Seconds a stage runs before its start line shows; a quicker stage gets its end line only.
 START_DELAY = 0.5
 
+#: Off a terminal, seconds from the start of a command during which its end lines are held
+#: back (and dropped if it fails): a quick failure's stderr is its one-line error.
+HOLD = 2.0
+
 
 class _StageLines(logging.Handler):
     # each stage record as one line on stderr, indented by its depth: the start of a stage
     # shows once it has run ``delay`` seconds or a stage inside it starts (never when
     # ``delay`` is None), so that a quick stage is one line; tqdm.write keeps a bar whole.
-    # ``held`` collects the lines instead, for :func:`stage_lines` to write at the end
+    # ``held`` collects the lines until ``write_held`` writes them (at the end of the hold, by
+    # a timer, or at the next line after it) and lines are written as they come from then on
     def __init__(self, prefix: str, delay: float | None, held: list[str] | None = None) -> None:
         super().__init__(logging.INFO)
         self.prefix, self.delay, self.held = prefix, delay, held
         self.pending: tuple[logging.LogRecord, threading.Timer] | None = None
         self.guard = threading.Lock()
+        self.hold_until = float("inf")
 
     def write(self, record: logging.LogRecord) -> None:
-        from tqdm import tqdm
-
         indent = "  " * getattr(record, "depth", 0)
         line = f"{self.prefix}: {indent}{record.getMessage()}"
-        if self.held is not None:
+        if self.held is not None and time.perf_counter() < self.hold_until:
             self.held.append(line)
-        else:
-            tqdm.write(line, file=sys.stderr)
+            return
+        self.write_held()
+        _write_line(line)
+
+    def write_held(self) -> None:
+        # the held lines written, and the lines from now on as they come
+        held, self.held = self.held or [], None
+        for line in held:
+            _write_line(line)
+
+    def release_held(self) -> None:
+        with self.guard:
+            if self.held is not None:
+                self.write_held()
 
     def show_pending(self) -> None:
         with self.guard:
@@ -110,38 +126,65 @@ class _StageLines(logging.Handler):
                 self.write(record)
 
 
+def _write_line(line: str) -> None:
+    from tqdm import tqdm
+
+    tqdm.write(line, file=sys.stderr)
+    sys.stderr.flush()
+
+
 @contextmanager
 def stage_lines(
-    prefix: str = "surfwbn", *, enabled: bool = True, live: bool | None = None, delay: float = START_DELAY
+    prefix: str = "surfwbn",
+    *,
+    enabled: bool = True,
+    live: bool | None = None,
+    delay: float = START_DELAY,
+    hold: float | None = None,
 ) -> Iterator[None]:
     """Write the stage records of the ``with`` block as lines ``<prefix>: <stage> ...`` on stderr.
 
     ``live`` (by default: when stderr is a terminal): each stage's start line shows once it
     has run ``delay`` seconds (0: at once), its end line ``<stage> done in <s> s`` when it
-    ends. Not live (a log, a pipe): the end lines only, written when the block ends without
-    an error, so that a failed run's stderr is its one-line error. Does nothing when
-    ``enabled`` is False (quiet runs). The logger's level is restored on exit, so a library
-    user's own logging set-up is left as it was.
+    ends. Not live (a log, a pipe): the end lines only, each written (and flushed) when its
+    stage ends, so that a log follows the run; but those of the first ``hold`` seconds
+    (:data:`HOLD` unless given) are held back until then and dropped if the block fails
+    within them, so that a failed
+    run's stderr is, as far as it can be, its one-line error. Does nothing when ``enabled``
+    is False (quiet runs). The logger's level is restored on exit, so a library user's own
+    logging set-up is left as it was.
     """
     if not enabled:
         yield
         return
     if live is None:
         live = bool(getattr(sys.stderr, "isatty", lambda: False)())
-    held: list[str] | None = None if live else []
-    handler = _StageLines(prefix, delay if live else None, held)
+    handler = _StageLines(prefix, delay if live else None, None if live else [])
+    timer = None
+    if not live:
+        hold = HOLD if hold is None else hold
+        handler.hold_until = time.perf_counter() + hold
+        timer = threading.Timer(hold, handler.release_held)
+        timer.daemon = True
+        timer.start()
     level = LOGGER.level
     LOGGER.addHandler(handler)
     LOGGER.setLevel(logging.INFO)
+    failed = True
     try:
         yield
+        failed = False
     finally:
         LOGGER.removeHandler(handler)
         LOGGER.setLevel(level)
+        if timer is not None:
+            timer.cancel()
         with handler.guard:
             handler.flush_pending(show=False)  # a stage cut short by an error: no late line
-    for line in held or ():  # reached without an error only
-        sys.stderr.write(line + "\n")
+            if failed:
+                handler.held = None  # the lines still held back stay unwritten
+            else:
+                handler.write_held()
 
 
 class IterationBar:

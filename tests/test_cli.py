@@ -149,7 +149,9 @@ def test_combos_and_weights_reach_the_sampler(tmp_path):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["-n", "10,abc"], "expected an integer or integers like 1000,1000"),
+        (["-n", "10,abc"], "expected an integer, or one per class separated by commas like 1000,1000"),
+        (["-n", "1,000"], "commas separate classes: '1,000' would be classes of 1 and 0 samples; write 1000"),
+        (["-n", "2,048,1000"], "would be classes of 2, 48 and 1000 samples; write 20481000"),
         (["-n", "10,0"], "count of class 1 must be a positive integer"),
         (["-n", "10,10", "--combos", "0+3"], "names class 3"),
         (["-n", "10,10", "--weights", "1,1"], "one value per measure"),
@@ -362,3 +364,106 @@ def test_every_public_seed_defaults_to_zero():
     functions += [reference.random_on_surface]
     for function in functions:
         assert inspect.signature(function).parameters["seed"].default == 0, function.__qualname__
+
+
+# -- scripting: --json, .npy samples, stop reasons, counts, live progress lines ---------------------
+
+
+def test_sample_json_holds_the_summary_and_the_files_settings(tmp_path, capsys):
+    import json
+
+    out, summary = tmp_path / "two.npz", tmp_path / "run.json"
+    argv = ["sample", "--square", "-n", "60,40", "--max-iter", "3", "-o", str(out), "--json", str(summary)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    document = json.loads(summary.read_text())
+    assert document["n"] == 100 and document["counts"] == [60, 40] and document["iterations"] == 3
+    assert document["stop_reason"] == "stopped at the 3-iteration budget" and document["converged"] is False
+    assert document["outputs"] == {"samples": str(out)} and document["colors"] == "classes"
+    assert len(document["energy_history"]) == 3 and document["energy"] == document["energy_history"][-1]
+    assert document["settings"] == load_samples(out).settings  # the same settings as the file's
+    # the summary line says the same, in words
+    assert "100 samples in 2 classes of 60, 40 on unit square" in printed
+    assert "stopped at the 3-iteration budget" in printed and "converged=" not in printed
+
+
+def test_sample_json_is_an_output_like_the_others(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "s.npz"
+    for bad, message in (
+        (tmp_path / "run.txt", "--json path must end in .json"),
+        (tmp_path / "missing" / "run.json", "--json folder does not exist"),
+    ):
+        assert main(["sample", "--square", "-n", "20", "-o", str(out), "--json", str(bad)]) == 1
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1
+        assert not out.exists()
+    # a run that fails after the work (its picture) leaves neither samples nor JSON
+    import surfwbn.cli.sample
+
+    def no_picture(*args, **kwargs):
+        raise OSError("no room for the picture")
+
+    monkeypatch.setattr(surfwbn.cli.sample, "samples_picture", no_picture)
+    argv = ["sample", "--square", "-n", "20", "-o", str(out), "--json", str(tmp_path / "r.json")]
+    assert main([*argv, "--png", str(tmp_path / "pic.png")]) == 1
+    assert "no room for the picture" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_default_run_reports_its_iteration_budget(tmp_path, capsys):
+    out = tmp_path / "spot.npz"
+    assert main(["sample", "-n", "300", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    settings = load_samples(out).settings
+    assert settings["iterations"] == 16 and not settings["converged"]
+    assert settings["stop_reason"] == "stopped at the 16-iteration budget"
+    assert ", stopped at the 16-iteration budget, energy " in printed
+
+
+def test_analyze_takes_npy_points(tmp_path, capsys):
+    import json
+
+    samples = tmp_path / "s.npz"
+    assert main(["sample", "--square", "-n", "200", "-o", str(samples), "-q"]) == 0
+    points = load_samples(samples).points
+    np.save(tmp_path / "xy.npy", points[:, :2])
+    np.save(tmp_path / "xyz.npy", points)
+    stats = tmp_path / "stats.json"
+    files = [str(samples), str(tmp_path / "xy.npy"), str(tmp_path / "xyz.npy")]
+    assert main(["analyze", *files, "--square", "--json", str(stats), "-q"]) == 0
+    rows = [entry["sets"][0] for entry in json.loads(stats.read_text())["files"]]
+    assert rows[0]["n"] == 200 and rows[0]["delta_min"] > 0.5
+    for row in rows[1:]:
+        assert row["delta_min"] == rows[0]["delta_min"] and row["delta_avg"] == rows[0]["delta_avg"]
+    np.save(tmp_path / "flat.npy", np.zeros(6))
+    assert main(["analyze", str(tmp_path / "flat.npy"), "--square"]) == 1
+    err = capsys.readouterr().err
+    assert "flat.npy: could not read samples (a .npy of samples holds an (n, 2), (n, 3) or (n, 6)" in err
+    assert err.count("\n") == 1
+
+
+@pytest.mark.parametrize("command", ["sample", "batch", "place"])
+def test_every_count_option_refuses_a_thousands_separator(tmp_path, capsys, command):
+    with pytest.raises(SystemExit) as stop:
+        main([command, str(tmp_path / "m.obj"), "-n", "10,000", "-o", str(tmp_path / "o.npz")])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "commas separate classes: '10,000' would be classes of 10 and 0 samples" in err
+    assert err.count("\n") == 1
+
+
+def test_stage_lines_off_a_terminal_come_while_the_command_runs(tmp_path, capsys, monkeypatch):
+    # a run that fails after reading the mesh: within the hold its stderr is the error alone,
+    # with no hold the reading's line came out before the failure
+    import surfwbn.progress
+
+    np.save(tmp_path / "short.npy", np.ones(3))
+    argv = ["sample", "-n", "50", "-o", str(tmp_path / "o.npz"), "--density", str(tmp_path / "short.npy")]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("surfwbn sample: error: ") and err.count("\n") == 1
+    monkeypatch.setattr(surfwbn.progress, "HOLD", 0.0)
+    assert main(argv) == 1
+    lines = capsys.readouterr().err.splitlines()
+    assert re.fullmatch(r"surfwbn sample: reading .*spot\.obj done in \d+\.\d s", lines[0])
+    assert lines[-1].startswith("surfwbn sample: error: ")

@@ -234,8 +234,19 @@ def test_source_is_an_absolute_path(mesh_path, monkeypatch, path_samples):
 
 def test_repr_is_short(two_classes):
     text = repr(two_classes)
-    assert text.startswith("SampleResult(n=50, classes=[30, 20], iterations=2, converged=False")
+    assert text.startswith("SampleResult(n=50, classes=[30, 20], stopped at the 2-iteration budget, ")
     assert len(text) < 150 and "array" not in text
+
+
+def test_the_stop_reason_says_how_the_run_ended(two_classes):
+    from surfwbn.sampler import SamplerConfig, initial_state, prepare, result_from_state, step
+
+    assert two_classes.stop_reason == "stopped at the 2-iteration budget"
+    settled = surfwbn.sample(surfwbn.unit_square(), 40, seed=0, tol=1.0)  # any change is small
+    assert settled.converged and settled.stop_reason == f"converged in {settled.iterations} iterations"
+    problem = prepare(surfwbn.unit_square(), 40, SamplerConfig(max_iter=5))
+    state = step(problem, initial_state(problem, seed=0))
+    assert result_from_state(problem, state).stop_reason == "stopped after 1 iteration"
 
 
 # -- samples out ---------------------------------------------------------------------------------

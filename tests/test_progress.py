@@ -243,9 +243,9 @@ def test_a_failing_command_writes_only_its_error(tmp_path, capsys):
     assert err.startswith("surfwbn sample: error: ") and err.count("\n") == 1
 
 
-def test_off_a_terminal_the_end_lines_come_after_success_only(capsys):
-    # pytest's stderr is no terminal: no start line, even for a parent, and the end lines
-    # once the block is done; a failed block leaves stderr to its error
+def test_off_a_terminal_a_quick_block_writes_its_end_lines_after_success_only(capsys):
+    # pytest's stderr is no terminal: no start line, even for a parent, and within the hold
+    # the end lines once the block is done; a failed block leaves stderr to its error
     with stage_lines("tool"):
         with stage("outer"), stage("inner"):
             assert capsys.readouterr().err == ""
@@ -258,3 +258,34 @@ def test_off_a_terminal_the_end_lines_come_after_success_only(capsys):
             with stage("failing"):
                 raise ValueError("bad input")
     assert capsys.readouterr().err == ""
+
+
+def test_off_a_terminal_the_end_lines_come_as_the_stages_end_after_the_hold(capsys):
+    import time
+
+    with stage_lines("tool", hold=0):
+        with stage("first"):
+            pass
+        assert capsys.readouterr().err.startswith("tool: first done in ")  # at once
+        with stage("second"):
+            pass
+        assert capsys.readouterr().err.startswith("tool: second done in ")
+    assert capsys.readouterr().err == ""
+    # a line held at the start comes out when the hold ends, the block still running
+    with stage_lines("tool", hold=0.2):
+        with stage("early"):
+            pass
+        assert capsys.readouterr().err == ""
+        deadline = time.perf_counter() + 10
+        while time.perf_counter() < deadline and "early" not in (err := capsys.readouterr().err):
+            time.sleep(0.05)
+        assert err.startswith("tool: early done in ")
+    # a failure after the hold keeps the lines written before it, and writes no more
+    with pytest.raises(ValueError, match="late"):
+        with stage_lines("tool", hold=0):
+            with stage("done"):
+                pass
+            with stage("failing"):
+                raise ValueError("late")
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tool: done done in ")

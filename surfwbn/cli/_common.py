@@ -87,11 +87,18 @@ def add_sampler_options(
 def add_count_option(parser: argparse.ArgumentParser, help: str, *aliases: str) -> None:
     """Add ``-n``/``--count``, the number of samples (or objects) of a command, into ``args.count``.
 
-    A comma list such as ``1000,1000`` gives one count per class (:func:`counts`); ``aliases``
-    are older names of the option that still work.
+    A comma list such as ``1000,1000`` gives one count per class (:func:`counts`), which the
+    help says after ``help``; ``aliases`` are older names of the option that still work.
     """
     parser.add_argument(
-        "-n", "--count", *aliases, dest="count", type=counts, required=True, metavar="N", help=help
+        "-n",
+        "--count",
+        *aliases,
+        dest="count",
+        type=counts,
+        required=True,
+        metavar="N",
+        help=f"{help}; commas separate classes, so write 10000, not 10,000",
     )
 
 

@@ -97,12 +97,25 @@ def seed(text: str) -> int:
 
 
 def counts(text: str) -> list[int]:
+    """Sample counts from the command line: an integer, or one per class separated by commas.
+
+    A count after a comma that starts with 0 (``1,000``, ``2,048``) is a thousands separator
+    typed by habit, never a class count, and is refused; ``12,500`` is two classes.
+    """
+    parts = [part.strip() for part in text.split(",")]
     try:
-        return [int(part) for part in text.split(",")]
+        values = [int(part) for part in parts]
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected an integer or integers like 1000,1000, got {text!r}"
+            f"expected an integer, or one per class separated by commas like 1000,1000; got {text!r}"
         ) from None
+    if any(len(part) > 1 and part.startswith("0") for part in parts[1:]):
+        classes = ", ".join(map(str, values[:-1])) + f" and {values[-1]}"
+        raise argparse.ArgumentTypeError(
+            f"commas separate classes: {text!r} would be classes of {classes} samples; "
+            f"write {''.join(parts)} for one class (no thousands separators)"
+        )
+    return values
 
 
 def floats(text: str) -> list[float]:

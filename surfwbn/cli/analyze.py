@@ -22,7 +22,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "unit square, differential domain analysis (DDA) on a mesh. Per class and for the union.",
     )
     analyze.add_argument(
-        "samples", nargs="+", type=Path, help="sample files: .npz, .ply, .xyz, .csv, .pcd, .vtp"
+        "samples",
+        nargs="+",
+        type=Path,
+        help="sample files: .npz, .ply, .xyz, .csv, .pcd, .vtp, or .npy of (n, 2), (n, 3) or (n, 6) points",
     )
     domain = analyze.add_mutually_exclusive_group()
     domain.add_argument("--mesh", type=Path, help="the mesh the samples lie on (OBJ, PLY, STL, OFF, GLB)")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -42,8 +44,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "mesh",
         nargs="?",
         type=Path,
-        help="mesh file (OBJ, PLY, STL, OFF, GLB) or point cloud (PLY or OBJ without faces, PCD, XYZ); "
-        "the bundled 'spot' if omitted",
+        help="mesh file (OBJ, PLY, STL, OFF, GLB, glTF; its colours go to the samples) or point cloud "
+        "(PLY or OBJ without faces, PCD, XYZ); the bundled 'spot' if omitted",
     )
     sample.add_argument("--square", action="store_true", help="sample the planar unit square (z = 0) instead")
     sample.add_argument(
@@ -110,6 +112,12 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         f"(default {defaults.min_distance:g}; 0: none)",
     )
     sample.add_argument("--png", type=Path, help="also write a PNG picture of the samples")
+    sample.add_argument(
+        "--json",
+        type=Path,
+        metavar="FILE",
+        help="also write the run's summary and settings as JSON (written with the other outputs)",
+    )
     add_view_option(sample)
 
 
@@ -117,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``surfwbn sample``: the file (or the square) to :func:`surfwbn.sample`, the result
     to :meth:`~surfwbn.sampler.SampleResult.save`; returns the exit status."""
     from ..api import sample
-    from ..exchange.atomic import outputs
+    from ..exchange.atomic import atomic_write, outputs
     from ..exchange.meshes import bundled_mesh_path
     from ..exchange.samples import sample_path
     from ..mesh.surface import unit_square
@@ -128,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
     if args.square and args.points:
         raise ValueError("--points reads a file: give a point cloud instead of --square")
     output, png = sample_path(args.output), check_png(args.png)
+    if args.json is not None and args.json.suffix.lower() != ".json":
+        raise ValueError(f"--json path must end in .json, got {args.json}")
     config = config_from_args(args)
     spec = class_spec(
         args.count, combos=args.combos, weights=args.weights, random_weights=args.random_weights
@@ -135,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     mesh = None if args.square else (args.mesh if args.mesh is not None else bundled_mesh_path())
     name = "unit square" if mesh is None else str(mesh)
     # every output checked and reserved before any reading or sampling; none appears on a failure
-    with outputs({"output": output, "--png picture": png}):
+    with outputs({"output": output, "--png picture": png, "--json": args.json}):
         density = density_from_args(args, spec.n_classes)
         note_compile(quiet=args.quiet)
         start = time.perf_counter()
@@ -156,32 +166,98 @@ def run(args: argparse.Namespace) -> int:
             classes = result.classes if spec.n_classes > 1 else None
             shown = (result.points, result.normals, classes, result.surface)
             samples_picture(png, Path(name).name, *shown, square=mesh is None, view=args.view)
+        summary = run_summary(result, name, output, png, time.perf_counter() - start)
+        if args.json is not None:
+            with atomic_write(args.json) as handle:
+                handle.write((json.dumps(summary, indent=1, allow_nan=False) + "\n").encode("utf-8"))
     if not args.quiet:
-        _summary(result, name, output, png, time.perf_counter() - start)
+        _print_summary(summary)
     return 0
 
 
-def _summary(result, name: str, output: Path, png: Path | None, seconds: float) -> None:
-    """What a run did, on stderr (a point cloud's clean-up) and stdout (the run)."""
+def run_summary(result, name: str, output: Path, png: Path | None, seconds: float) -> dict[str, object]:
+    """What a run did, as the JSON of ``--json``: the summary line's facts and the settings.
+
+    Keys: ``source``, ``outputs`` (``samples``, and ``png`` where written), ``n``,
+    ``counts`` (per class), ``area``, ``seconds``, ``iterations``, ``converged``, ``stop_reason``,
+    ``energy`` (the last) and ``energy_history``, ``feature_samples``, ``separated``,
+    ``dropped_faces``, ``dropped_area``, ``colors`` (where the samples' colours come from:
+    ``"mesh"``, ``"classes"`` or None), ``warnings``, ``point_cloud`` (a cloud's size and
+    clean-up, or None) and ``settings`` (:meth:`SampleResult.settings`).
+    """
     from ..pointcloud import PointSurface
 
     cloud = result.surface
+    point_cloud = None
     if isinstance(cloud, PointSurface):
-        removed = [(cloud.duplicates_removed, "duplicates"), (cloud.outliers_removed, "outliers")]
-        notes = [f"point cloud of {cloud.size} points", *(f"{k} {what} removed" for k, what in removed if k)]
-        notes.append("normals estimated" if cloud.normals_estimated else "normals read")
-        print(f"{name}: " + ", ".join(notes), file=sys.stderr)
-    status = "converged" if result.converged else "iteration cap"
-    extras = [f"{int(result.on_features.sum())} on feature lines"] if result.on_features.any() else []
-    if result.separated:
-        extras.append(f"{result.separated} pushed apart")
-    if result.dropped_faces:
-        share = result.dropped_area / (result.area + result.dropped_area)
-        extras.append(f"{result.dropped_faces} degenerate faces dropped ({share:.2g} of the area)")
+        point_cloud = {
+            "points": cloud.size,
+            "duplicates_removed": cloud.duplicates_removed,
+            "outliers_removed": cloud.outliers_removed,
+            "normals_estimated": cloud.normals_estimated,
+        }
+    colors = "mesh" if result.colors is not None else "classes" if result.spec.n_classes > 1 else None
+    summary = {
+        "source": name,
+        "outputs": {"samples": str(output), **({"png": str(png)} if png is not None else {})},
+        "n": result.n,
+        "counts": list(result.spec.counts),
+        "area": result.area,
+        "seconds": seconds,
+        "iterations": result.iterations,
+        "converged": result.converged,
+        "stop_reason": result.stop_reason,
+        "energy": float(result.energy_history[-1]),
+        "energy_history": [float(e) for e in result.energy_history],
+        "feature_samples": int(result.on_features.sum()),
+        "separated": result.separated,
+        "dropped_faces": result.dropped_faces,
+        "dropped_area": result.dropped_area,
+        "colors": colors,
+        "warnings": list(result.warnings),
+        "point_cloud": point_cloud,
+        "settings": result.settings(),
+    }
+    return _finite(summary)
+
+
+def _finite(value: object) -> object:
+    # the summary as strict JSON: NaN and infinities as null, other objects as text
+    if isinstance(value, dict):
+        return {str(key): _finite(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(item) for item in value]
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    return str(value)
+
+
+def _print_summary(summary: dict) -> None:
+    """What a run did, on stderr (a point cloud's clean-up) and stdout (the run)."""
+    cloud = summary["point_cloud"]
+    if cloud is not None:
+        removed = [(cloud["duplicates_removed"], "duplicates"), (cloud["outliers_removed"], "outliers")]
+        notes = [
+            f"point cloud of {cloud['points']} points",
+            *(f"{k} {what} removed" for k, what in removed if k),
+        ]
+        notes.append("normals estimated" if cloud["normals_estimated"] else "normals read")
+        print(f"{summary['source']}: " + ", ".join(notes), file=sys.stderr)
+    counts = summary["counts"]
+    extras = [f"{summary['feature_samples']} on feature lines"] if summary["feature_samples"] else []
+    if summary["separated"]:
+        extras.append(f"{summary['separated']} pushed apart")
+    if summary["dropped_faces"]:
+        share = summary["dropped_area"] / (summary["area"] + summary["dropped_area"])
+        extras.append(f"{summary['dropped_faces']} degenerate faces dropped ({share:.2g} of the area)")
+    classes = f" in {len(counts)} classes of {', '.join(map(str, counts))}" if len(counts) > 1 else ""
+    outputs = summary["outputs"]
     print(
-        f"{result.n} samples on {name} in {seconds:.2f} s, "
-        f"{result.iterations} iterations ({status}), energy {result.energy_history[-1]:.5f}"
+        f"{summary['n']} samples{classes} on {summary['source']} in {summary['seconds']:.2f} s, "
+        f"{summary['stop_reason']}, energy {summary['energy']:.5f}"
         + "".join(f", {extra}" for extra in extras)
-        + f" -> {output}"
-        + (f", {png}" if png is not None else "")
+        + f" -> {outputs['samples']}"
+        + (f", {outputs['png']}" if "png" in outputs else "")
     )

@@ -23,6 +23,9 @@ show the classes. The class itself is always in its own property: where the samp
 the mesh's colours, the colours are the mesh's and the ``class`` property alone tells the
 classes.
 
+``.npy`` files are read too (not written): an (n, 2), (n, 3) or (n, 6) array of points (and
+normals), as :func:`numpy.save` writes it.
+
 Each format is one reader and one writer in :data:`SAMPLE_READERS` and
 :data:`SAMPLE_WRITERS`, by extension. Every write goes to a temporary file in the target
 folder, renamed into place only when complete, so a failed run never leaves a partial file.
@@ -215,6 +218,22 @@ def _read_npz(path: Path) -> SampleSet:
         return SampleSet(get("points"), get("normals"), get("face_index"), classes, settings, colors)
 
 
+def _read_npy(path: Path) -> SampleSet:
+    try:
+        table = np.load(path, allow_pickle=False)
+    except ValueError as error:
+        raise ValueError(f"not a numeric .npy array ({error})") from None
+    if table.dtype.kind not in "iuf" or table.ndim != 2 or table.shape[1] not in (2, 3, 6):
+        raise ValueError(
+            f"a .npy of samples holds an (n, 2), (n, 3) or (n, 6) array of numbers "
+            f"(points, and normals), got {table.dtype} {table.shape}"
+        )
+    table = table.astype(np.float64)
+    points = table[:, :3] if table.shape[1] >= 3 else np.column_stack([table, np.zeros(len(table))])
+    normals = table[:, 3:6] if table.shape[1] == 6 else None
+    return SampleSet(points, normals, None, None, {})
+
+
 def _read_ply(path: Path) -> SampleSet:
     try:
         columns, comment = read_ply_vertices(path)
@@ -244,6 +263,7 @@ SAMPLE_READERS: dict[str, Callable[[Path], SampleSet]] = {
     ".csv": partial(_read_text_samples, suffix=".csv"),
     ".pcd": partial(_read_library_samples, suffix=".pcd"),
     ".vtp": partial(_read_library_samples, suffix=".vtp"),
+    ".npy": _read_npy,
 }
 
 
@@ -255,12 +275,13 @@ def load_samples(path: str | os.PathLike) -> SampleSet:
     names its columns (``x``, ``y``, optional ``z``, ``nx ny nz``, ``face_index``,
     ``class``) or that has none (columns by position, as ``.xyz``), a ``.pcd`` (read by
     Open3D) or ``.vtp`` (read by PyVista) with point attributes ``normals``/``Normals``,
-    ``face_index``, colours and ``class`` where present.
+    ``face_index``, colours and ``class`` where present, a ``.npy`` of an (n, 2), (n, 3)
+    or (n, 6) array.
 
     Parameters
     ----------
     path : str or path-like
-        ``.npz``, ``.ply``, ``.xyz``, ``.csv``, ``.pcd`` or ``.vtp``.
+        ``.npz``, ``.ply``, ``.xyz``, ``.csv``, ``.pcd``, ``.vtp`` or ``.npy``.
 
     Raises
     ------

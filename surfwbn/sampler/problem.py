@@ -276,9 +276,25 @@ class SampleResult:
     def __repr__(self) -> str:
         counts = ", ".join(map(str, self.spec.counts))
         return (
-            f"SampleResult(n={self.n}, classes=[{counts}], iterations={self.iterations}, "
-            f"converged={self.converged}, area={self.area:.6g}, seed={self.seed})"
+            f"SampleResult(n={self.n}, classes=[{counts}], {self.stop_reason}, "
+            f"area={self.area:.6g}, seed={self.seed})"
         )
+
+    @property
+    def stop_reason(self) -> str:
+        """How the run ended, in words.
+
+        ``"converged in 12 iterations"`` (the energy stopped changing), ``"stopped at the
+        16-iteration budget"`` (the iteration cap: the usual end of a default run, whose
+        budget is what the default settings spend), or ``"stopped after 5 iterations"``
+        for a result taken from a run before its cap.
+        """
+        if self.converged:
+            return f"converged in {_iterations(self.iterations)}"
+        cap = self.config.iteration_cap(self.spec.n_classes)
+        if self.iterations >= cap:
+            return f"stopped at the {cap}-iteration budget"
+        return f"stopped after {_iterations(self.iterations)}"
 
     def interpolate(self, values: object) -> np.ndarray:
         """Values given at the mesh's vertices, at the samples, by their barycentric weights.
@@ -365,6 +381,7 @@ class SampleResult:
             dropped_faces=self.dropped_faces,
             dropped_area=self.dropped_area,
             converged=self.converged,
+            stop_reason=self.stop_reason,
             version=package_version(),
         )
         if self.colors is not None and isinstance(self.surface, Surface) and self.surface.colours is not None:
@@ -411,6 +428,10 @@ class SampleResult:
         from ..convert import samples_to_pyvista
 
         return samples_to_pyvista(self)
+
+
+def _iterations(count: int) -> str:
+    return f"{count} iteration" + ("" if count == 1 else "s")
 
 
 def quadrature_masses_of(problem: SamplingProblem, class_index: int) -> np.ndarray:
