@@ -27,6 +27,7 @@ from surfwbn.batch import (  # noqa: E402
     BATCH_CONFIG,
     BatchSettings,
     check_settings,
+    find_inputs,
     find_shapes,
     normalize_unit_sphere,
     output_folder,
@@ -476,6 +477,78 @@ def test_find_shapes_keeps_subfolders_apart_and_refuses_collisions(tmp_path):
     assert len(find_shapes(str(tmp_path / "in" / "**" / "*.obj"), tmp_path / "in" / "out")) == 2
 
 
+def _folder_of_shapes(root: Path) -> Path:
+    # two meshes, one below a subfolder, a cloud, and files that are none (a note, an OBJ's
+    # material and texture, a hidden file, a hidden folder's mesh)
+    for name in ("a.obj", "sub/b.ply", "sub/deeper/c.xyz", "notes.txt", "a.mtl", "sub/a.png", ".DS_Store"):
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text("")
+    (root / ".git").mkdir()
+    (root / ".git" / "d.obj").write_text("")
+    return root
+
+
+def test_find_inputs_takes_folders_files_and_patterns_alike(tmp_path, monkeypatch):
+    folder = _folder_of_shapes(tmp_path / "six")
+    outputs = ["a.npz", "sub/b.npz", "sub/deeper/c.npz"]
+    ignored = {"notes.txt", "a.mtl", "a.png"}
+    monkeypatch.chdir(tmp_path)
+    expanded = sorted(str(p) for p in Path("six").iterdir() if not p.name.startswith("."))  # six/*
+    for inputs in ("six", str(folder), expanded, "six/*", "six/**/*"):
+        found = find_inputs(inputs, tmp_path / "out")
+        assert sorted(output for _, output in found.shapes) == outputs, inputs
+        assert {path.name for path in found.ignored} == ignored, inputs
+        assert all(path.is_absolute() for path, _ in found.shapes)
+    # a pattern of one kind, a file named twice, and several folders: outputs below the
+    # folder they share
+    assert [o for _, o in find_shapes("six/**/*.obj", "out")] == ["a.npz"]
+    assert [o for _, o in find_shapes(["six/a.obj", "six/./a.obj", str(folder / "a.obj")], "out")] == [
+        "a.npz"
+    ]
+    (tmp_path / "seven").mkdir()
+    (tmp_path / "seven" / "e.stl").write_text("")
+    both = find_inputs(["six/sub", "seven"], "out", "ply")
+    assert [o for _, o in both.shapes] == ["six/sub/b.ply", "six/sub/deeper/c.ply", "seven/e.ply"]
+    assert [p.name for p in both.ignored] == ["a.png"]
+    # the output folder inside an input is not searched
+    assert len(find_inputs("six", folder / "sub").shapes) == 1
+
+
+def test_find_inputs_errors_name_the_input(tmp_path, monkeypatch):
+    monkeypatch.chdir(_folder_of_shapes(tmp_path))
+    with pytest.raises(ValueError, match=r"^no such file or folder: six$"):
+        find_inputs(["sub", "six"], "out")
+    with pytest.raises(ValueError, match=r"^no file matches 'sub/\*\.obj'$"):
+        find_inputs("sub/*.obj", "out")
+    with pytest.raises(
+        ValueError, match=r"^no mesh or point cloud in 'notes\.txt', 'a\.mtl' \(2 other files\)$"
+    ):
+        find_inputs(["notes.txt", "a.mtl"], "out")
+    with pytest.raises(ValueError, match=r"no input given"):
+        find_inputs([], "out")
+
+
+def test_a_batch_of_a_folder_resumes_the_batch_of_its_pattern(first_batch, tmp_path):
+    # the folder, a shell's expansion of folder/* and the quoted pattern give the same
+    # outputs: a rerun under any of them finds every shape done (no cluster is started), and
+    # names the file that is no shape on one line
+    meshes, out = tmp_path / "meshes", tmp_path / "out"
+    shutil.copytree(first_batch["root"] / "meshes", meshes)
+    shutil.copytree(first_batch["out"], out)
+    (meshes / "notes.txt").write_text("not a mesh\n")
+    shapes = len(first_batch["meshes"]) + 1  # and the corrupt one, recorded as failed
+    for inputs in ([str(meshes)], sorted(str(p) for p in meshes.iterdir()), [str(meshes / "**" / "*")]):
+        argv = ["batch", *inputs, "-o", str(out), "-n", str(N), "--max-iter", "15"]  # first_batch's
+        status, stdout, stderr = _run_quietly(argv)
+        assert status == 1  # the corrupt mesh failed before and is not retried
+        assert f"{shapes} shapes: 0 done, {shapes} skipped" in stdout, stdout
+        left_out = [line for line in stderr.splitlines() if "left out" in line]
+        assert left_out == [
+            f"surfwbn batch: left out 1 file that is not a mesh or point cloud: {meshes / 'notes.txt'}"
+        ]
+    assert "Traceback" not in stderr
+
+
 def test_manifest_drops_a_torn_last_line_and_keeps_the_last_record(tmp_path):
     path = tmp_path / "manifest.jsonl"
     write_manifest(path, [{"output": "a.npz", "status": "failed"}, {"output": "b.npz", "status": "done"}])
@@ -625,21 +698,26 @@ def test_truncated_output_is_sampled_again_to_the_same_bytes(first_batch, tmp_pa
     assert record["output_sha256"] == hashlib.sha256(complete).hexdigest()
 
 
-def test_an_output_name_too_long_fails_alone_and_long_legal_names_work(tmp_path):
+def test_an_output_name_too_long_fails_alone_and_long_legal_names_work(tmp_path, monkeypatch):
     import trimesh
+
+    import surfwbn.exchange.atomic
 
     meshes, out = tmp_path / "meshes", tmp_path / "out"
     meshes.mkdir()
     sphere = trimesh.creation.icosphere(subdivisions=2)
     long_legal = "a" * 240 + ".obj"  # its output name is 244 characters, legal
-    too_long = "b" * 252 + ".x"  # 254 characters; its output name would be 256
+    too_long = "b" * 248 + ".obj"  # 252 characters, as its output name: too long for the output's
     for name in ("sphere.obj", long_legal, too_long):
         (meshes / name).write_text(sphere.export(file_type="obj"))
+    # the output folder on a file system of shorter names than the inputs' (an output's name
+    # is its input's, its extension replaced by one as long)
+    monkeypatch.setattr(surfwbn.exchange.atomic, "_name_max", lambda folder: 250)
     status, stdout, stderr = _run_quietly(_args(meshes / "*", out, "--workers", "1", quiet=False))
     assert status == 1 and "3 shapes: 2 done, 0 skipped, 1 failed" in stdout
     records = read_manifest(out / "manifest.jsonl")
-    failed = records["b" * 252 + ".npz"]
-    assert failed["status"] == "failed" and "file name is 256 bytes long" in failed["error"]
+    failed = records["b" * 248 + ".npz"]
+    assert failed["status"] == "failed" and "file name is 252 bytes long" in failed["error"]
     assert load_samples(out / "sphere.npz").points.shape == (N, 3)
     assert load_samples(out / long_legal.replace(".obj", ".npz")).points.shape == (N, 3)
     assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no lock, no temporaries

@@ -1,6 +1,7 @@
 """Sampling many meshes with the same settings on a Dask cluster, resumable through a manifest.
 
-A batch is a list of mesh files (a glob pattern), one output folder and one set of
+A batch is a list of mesh and point-cloud files (named one by one, as folders searched at
+every depth or as glob patterns; other files are left out), one output folder and one set of
 :class:`BatchSettings`. Each shape is one Dask task, :func:`sample_shape`, which reads the
 mesh, samples it with :func:`surfwbn.sample` and sends the samples and their spacing
 statistics back; this process writes each output atomically (temporary file, then rename)
@@ -41,10 +42,12 @@ if TYPE_CHECKING:
     from .lock import check_output_folder, output_folder
     from .manifest import (
         MANIFEST_NAME,
+        BatchInputs,
         BatchPlan,
         ShapeTask,
         check_settings,
         file_sha256,
+        find_inputs,
         find_shapes,
         open_manifest,
         plan_batch,
@@ -61,10 +64,12 @@ _MODULES = {
     ".lock": ("check_output_folder", "output_folder"),
     ".manifest": (
         "MANIFEST_NAME",
+        "BatchInputs",
         "BatchPlan",
         "ShapeTask",
         "check_settings",
         "file_sha256",
+        "find_inputs",
         "find_shapes",
         "open_manifest",
         "plan_batch",
@@ -89,6 +94,8 @@ __all__ = [
     "ShapeSamples",
     "BatchPlan",
     "BatchSummary",
+    "BatchInputs",
+    "find_inputs",
     "find_shapes",
     "file_sha256",
     "read_manifest",

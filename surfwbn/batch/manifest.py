@@ -23,6 +23,8 @@ __all__ = [
     "MANIFEST_NAME",
     "ShapeTask",
     "BatchPlan",
+    "BatchInputs",
+    "find_inputs",
     "find_shapes",
     "file_sha256",
     "read_manifest",
@@ -74,10 +76,14 @@ class BatchPlan:
     skipped : tuple of dict
         Manifest records of the shapes skipped (status ``done``, or ``failed`` when failed
         shapes are not retried).
+    ignored : tuple of Path
+        Files the inputs named or held that are neither meshes nor point clouds (by their
+        extension), left out of the batch.
     """
 
     todo: tuple[ShapeTask, ...]
     skipped: tuple[dict, ...]
+    ignored: tuple[Path, ...] = ()
 
     @property
     def total(self) -> int:
@@ -100,13 +106,78 @@ def _pattern_base(pattern: str) -> Path:
     return Path(*fixed) if fixed else Path(".")
 
 
-def find_shapes(pattern: str, out_dir: str | os.PathLike, format: str = "npz") -> list[tuple[Path, str]]:
-    """The files matching a glob pattern and the output path of each.
+@dataclass(frozen=True)
+class BatchInputs:
+    """The files a batch's inputs name: the shapes, and the files that are none.
+
+    Attributes
+    ----------
+    shapes : tuple of (Path, str)
+        Absolute path of each mesh or point cloud and its output path relative to the
+        output folder.
+    ignored : tuple of Path
+        Absolute paths of the other files found (``notes.txt``, an OBJ's ``.mtl`` and
+        textures), by extension.
+    """
+
+    shapes: tuple[tuple[Path, str], ...]
+    ignored: tuple[Path, ...]
+
+
+def _surface_suffixes() -> tuple[str, ...]:
+    from ..exchange.meshes import MESH_READERS
+
+    return tuple(MESH_READERS)
+
+
+def _walk(folder: Path) -> list[Path]:
+    # the files below a folder, visible ones only (no .git, no temporary files), following
+    # linked folders once each
+    found, seen = [], set()
+    for root, folders, files in os.walk(folder, followlinks=True):
+        real = os.path.realpath(root)
+        if real in seen:
+            folders[:] = []
+            continue
+        seen.add(real)
+        folders[:] = sorted(name for name in folders if not name.startswith("."))
+        found += [Path(root) / name for name in sorted(files) if not name.startswith(".")]
+    return found
+
+
+def _named(entry: str | os.PathLike) -> tuple[list[Path], Path]:
+    # the files one input names and the folder its outputs are relative to: a folder's files
+    # (all depths) relative to it, a file relative to its folder, a glob's matches (folders
+    # among them searched) relative to its fixed leading folders
+    text = os.fspath(entry)
+    path = Path(os.path.abspath(text))  # symbolic links kept, so that folders stay as named
+    if path.is_dir():
+        return _walk(path), path
+    if path.is_file():
+        return [path], path.parent
+    if not glob.has_magic(text):
+        raise ValueError(f"no such file or folder: {text}")
+    files: list[Path] = []
+    for name in sorted(glob.glob(text, recursive=True)):
+        match = Path(os.path.abspath(name))
+        files += _walk(match) if match.is_dir() else [match] if match.is_file() else []
+    if not files:
+        raise ValueError(f"no file matches {text!r}")
+    return files, Path(os.path.abspath(_pattern_base(text)))
+
+
+def find_inputs(
+    inputs: str | os.PathLike | Sequence[str | os.PathLike], out_dir: str | os.PathLike, format: str = "npz"
+) -> BatchInputs:
+    """The meshes and point clouds that files, folders and glob patterns name, and each one's output.
 
     Parameters
     ----------
-    pattern : str
-        A glob pattern; ``**`` matches any number of folders (``meshes/**/*.obj``).
+    inputs : str, path-like, or a sequence of them
+        Files, folders (searched at every depth; hidden files and folders left out) and glob
+        patterns (``**`` matches any number of folders: ``meshes/**/*.obj``; a folder that a
+        pattern matches is searched too). Files whose extension is no mesh or point-cloud
+        format (:data:`surfwbn.exchange.MESH_READERS`) are left out, in ``ignored``.
     out_dir : str or path-like
         The output folder; files inside it are not inputs.
     format : {"npz", "ply"}
@@ -114,35 +185,62 @@ def find_shapes(pattern: str, out_dir: str | os.PathLike, format: str = "npz") -
 
     Returns
     -------
-    list of (Path, str)
-        Absolute input path and output path relative to ``out_dir``: the input's path
-        relative to the pattern's fixed leading folders, with the extension replaced, so that
-        files of the same name in different folders (``*/model.obj``) stay apart.
+    BatchInputs
+        The shapes in the order of the inputs, each file once. A shape's output is its path
+        relative to the folder all inputs share, with the extension replaced: that of a
+        folder is the folder itself, that of a file its folder, that of a pattern its fixed
+        leading folders (``meshes`` for ``meshes/**/*.obj``). So ``batch meshes``, ``batch
+        'meshes/**/*'`` and a shell's ``batch meshes/*`` give the same outputs, and files of
+        the same name in different folders (``*/model.obj``) stay apart.
 
     Raises
     ------
     ValueError
-        If nothing matches, or two inputs would be written to the same output.
+        An input that is no file or folder and matches nothing, no mesh or point cloud among
+        them all, or two inputs that would be written to the same output.
     """
+    entries = [inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs)
+    if not entries:
+        raise ValueError("no input given: name mesh files, folders or glob patterns")
     out_dir = Path(os.path.abspath(out_dir))
-    base = Path(os.path.abspath(_pattern_base(pattern)))
-    matches = []
-    for name in sorted(glob.glob(pattern, recursive=True)):
-        path = Path(os.path.abspath(name))  # symbolic links kept, so that folders stay as named
-        if path.is_file() and not path.is_relative_to(out_dir):
-            matches.append(path)
-    if not matches:
-        raise ValueError(f"no file matches {pattern!r}")
+    suffixes = _surface_suffixes()
+    named = [_named(entry) for entry in entries]
+    base = Path(os.path.commonpath([folder for _, folder in named]))
+    files, ignored, listed = [], [], set()
+    for paths, _ in named:
+        for path in paths:
+            if path in listed or path.is_relative_to(out_dir):
+                continue
+            listed.add(path)
+            (files if path.suffix.lower() in suffixes else ignored).append(path)
+    if not files:
+        shown = ", ".join(repr(os.fspath(entry)) for entry in entries)
+        others = f" ({len(ignored)} other file{'s' if len(ignored) > 1 else ''})" if ignored else ""
+        raise ValueError(f"no mesh or point cloud in {shown}{others}")
     shapes: list[tuple[Path, str]] = []
     seen: dict[str, Path] = {}
-    for path in matches:
-        relative = path.relative_to(base) if path.is_relative_to(base) else Path(path.name)
-        output = relative.with_suffix(f".{format}").as_posix()
+    for path in files:
+        output = path.relative_to(base).with_suffix(f".{format}").as_posix()
         if output in seen:
             raise ValueError(f"{seen[output]} and {path} would both be written to {output}")
         seen[output] = path
         shapes.append((path, output))
-    return shapes
+    return BatchInputs(tuple(shapes), tuple(ignored))
+
+
+def find_shapes(
+    inputs: str | os.PathLike | Sequence[str | os.PathLike], out_dir: str | os.PathLike, format: str = "npz"
+) -> list[tuple[Path, str]]:
+    """The meshes and point clouds that files, folders and glob patterns name, and each one's output.
+
+    :func:`find_inputs` without the files left out.
+
+    Returns
+    -------
+    list of (Path, str)
+        Absolute input path and output path relative to ``out_dir``.
+    """
+    return list(find_inputs(inputs, out_dir, format).shapes)
 
 
 def file_sha256(path: str | os.PathLike) -> str:

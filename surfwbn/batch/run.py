@@ -6,7 +6,7 @@ import dataclasses
 import json
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,7 +19,7 @@ from .manifest import (
     BatchPlan,
     ShapeTask,
     check_settings,
-    find_shapes,
+    find_inputs,
     open_manifest,
     plan_batch,
     read_manifest,
@@ -190,7 +190,7 @@ def _write_output(target: Path, samples: ShapeSamples, settings: BatchSettings) 
 
 
 def sample_batch(
-    pattern: str,
+    inputs: str | os.PathLike | Sequence[str | os.PathLike],
     out_dir: str | os.PathLike,
     settings: BatchSettings,
     *,
@@ -201,16 +201,18 @@ def sample_batch(
     on_plan: Callable[[BatchPlan], None] | None = None,
     callback: Callable[[dict], None] | None = None,
 ) -> BatchSummary:
-    """Sample every mesh matching ``pattern`` into ``out_dir``, resuming an earlier run.
+    """Sample every mesh and point cloud that ``inputs`` name into ``out_dir``, resuming an earlier run.
 
-    The steps: :func:`find_shapes`, :func:`output_folder`, :func:`open_manifest`,
+    The steps: :func:`find_inputs`, :func:`output_folder`, :func:`open_manifest`,
     :func:`check_settings`, :func:`plan_batch`, then (only when some shape is left)
     :func:`dask_client` and :func:`run_batch`.
 
     Parameters
     ----------
-    pattern : str
-        Glob pattern of mesh files (``**`` for any folders).
+    inputs : str, path-like, or a sequence of them
+        Mesh and point-cloud files, folders (searched at every depth) and glob patterns
+        (``**`` for any folders); other files are left out (``BatchPlan.ignored``), see
+        :func:`find_inputs`.
     out_dir : str or path-like
         Output folder, created if needed; holds the outputs and ``manifest.jsonl``.
     settings : BatchSettings
@@ -231,17 +233,18 @@ def sample_batch(
     Raises
     ------
     ValueError
-        No file matches, two files would share an output, or the settings differ from the
-        manifest's.
+        An input names nothing, there is no mesh or point cloud, two files would share an
+        output, or the settings differ from the manifest's.
     OSError
         The folder cannot be created or is held by another batch; the cluster cannot be
         reached.
     """
-    shapes = find_shapes(pattern, out_dir, settings.format)
+    found = find_inputs(inputs, out_dir, settings.format)
     with output_folder(out_dir) as out:
         records = open_manifest(out)
         check_settings(records, settings, out / MANIFEST_NAME)
-        plan = plan_batch(shapes, out, records, retry_failed=retry_failed, settings=settings)
+        plan = plan_batch(found.shapes, out, records, retry_failed=retry_failed, settings=settings)
+        plan = dataclasses.replace(plan, ignored=found.ignored)
         if not plan.todo:
             if on_plan is not None:
                 on_plan(plan)

@@ -1,8 +1,9 @@
-"""``surfwbn batch 'meshes/**/*.obj' -n N -o OUT_DIR``: sample many meshes on a Dask cluster."""
+"""``surfwbn batch meshes/ -n N -o OUT_DIR``: sample many meshes on a Dask cluster."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
@@ -15,6 +16,8 @@ __all__ = ["add_parser", "run"]
 
 # failures listed one per line on stderr at the end; the rest are in the manifest
 _FAILURES_SHOWN = 10
+# files left out (not meshes nor point clouds) named on their one line
+_IGNORED_SHOWN = 3
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -23,13 +26,20 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
     batch = commands.add_parser(
         "batch",
-        help="sample every mesh matching a pattern, on a Dask cluster, resumably",
-        description="Put exactly N blue-noise samples on every mesh matching a glob pattern, one Dask "
-        "task per mesh, on a local cluster or an existing one. Writes one output per mesh and "
-        "OUT_DIR/manifest.jsonl; a rerun skips the meshes done before whose files (and density "
-        "files) are unchanged.",
+        help="sample every mesh of folders, files or patterns, on a Dask cluster, resumably",
+        description="Put exactly N blue-noise samples on every mesh and point cloud of the folders "
+        "(searched at every depth), files and glob patterns given, one Dask task per shape, on a "
+        "local cluster or an existing one; other files (notes.txt, textures) are left out, named on "
+        "one line. Writes one output per shape, at its path relative to the folder the inputs "
+        "share, and OUT_DIR/manifest.jsonl; a rerun skips the shapes done before whose files (and "
+        "density files) are unchanged.",
     )
-    batch.add_argument("pattern", help="glob pattern of mesh files, quoted: 'meshes/**/*.obj'")
+    batch.add_argument(
+        "inputs",
+        nargs="+",
+        metavar="INPUT",
+        help="mesh or point-cloud files, folders, or glob patterns, quoted: 'meshes/**/*.obj'",
+    )
     add_count_option(batch, "samples per mesh, or per class: 2000,2000")
     batch.add_argument(
         "-o", "--output", type=Path, required=True, metavar="OUT_DIR", help="output folder, created if needed"
@@ -112,6 +122,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901
 
     def started(plan) -> None:
         counts["skipped"] = len(plan.skipped)
+        if plan.ignored and not args.quiet:
+            print(_ignored_line(plan.ignored), file=sys.stderr)
         if plan.todo and not args.quiet:
             bars.append(
                 tqdm(total=plan.total, initial=len(plan.skipped), desc="batch", unit="shape", file=sys.stderr)
@@ -128,7 +140,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901
     try:
         with _terminate_as_interrupt():
             summary = sample_batch(
-                args.pattern,
+                args.inputs,
                 args.output,
                 settings,
                 workers=args.workers,
@@ -164,3 +176,19 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901
             f"{summary.failed} failed in {time.perf_counter() - start:.1f} s{rate} -> {manifest}"
         )
     return 1 if summary.failed or summary.skipped_failed else 0
+
+
+def _ignored_line(ignored) -> str:
+    # one line naming the files left out: the first few, relative to here where below it
+    def shown(path: Path) -> str:
+        relative = os.path.relpath(path)
+        return path.as_posix() if relative.startswith("..") else Path(relative).as_posix()
+
+    names = ", ".join(shown(path) for path in ignored[:_IGNORED_SHOWN])
+    more = f" and {len(ignored) - _IGNORED_SHOWN} more" if len(ignored) > _IGNORED_SHOWN else ""
+    what = (
+        "file that is not a mesh or point cloud"
+        if len(ignored) == 1
+        else "files that are not meshes or point clouds"
+    )
+    return f"surfwbn batch: left out {len(ignored)} {what}: {names}{more}"
