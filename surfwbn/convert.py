@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from .mesh.attributes import SurfaceColours
+from .mesh.attributes import SurfaceColours, merge_colours
 from .mesh.surface import Surface, make_surface, vertex_normals
 from .pointcloud import PointSurface, make_point_surface
 from .render.palette import class_colours
@@ -105,8 +105,11 @@ def as_surface(obj: Any, *, points: bool = False) -> Surface | PointSurface:
     if isinstance(obj, (Surface, PointSurface)):
         return _as_points(obj) if points and isinstance(obj, Surface) else obj
     library = _library_of(obj)
+    colours = None
     if library == "trimesh":
-        obj = _merged_scene_of(obj)
+        obj, colours = _trimesh_with_colours(obj)
+    elif library is not None:
+        colours = _COLOURS[library](obj)
     if library is not None:
         vertices, faces, normals = _READERS[library](obj)
     else:
@@ -115,7 +118,7 @@ def as_surface(obj: Any, *, points: bool = False) -> Surface | PointSurface:
         return make_point_surface(vertices, normals)
     if points:
         return _as_points(make_surface(vertices, faces))
-    return make_surface(vertices, faces, colours=None if library is None else _COLOURS[library](obj))
+    return make_surface(vertices, faces, colours=colours)
 
 
 def _library_of(obj: object) -> str | None:
@@ -173,10 +176,7 @@ def _arrays_of(obj: object) -> tuple[np.ndarray, np.ndarray | None, np.ndarray |
 
 
 def _from_trimesh(obj: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-    import trimesh
-
-    if isinstance(obj, trimesh.Scene):
-        obj = _merged_scene(obj, trimesh)
+    # a Trimesh or PointCloud (a Scene is merged first, by _trimesh_with_colours)
     vertices = np.asarray(obj.vertices, dtype=np.float64)
     faces = getattr(obj, "faces", None)
     if faces is not None and len(faces):
@@ -187,23 +187,34 @@ def _from_trimesh(obj: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray |
     return vertices, None, None if normals is None else np.asarray(normals, dtype=np.float64)
 
 
-def _merged_scene_of(obj: Any) -> Any:
-    # a trimesh Scene's geometry as one mesh or cloud; any other trimesh object as it is
+def _trimesh_with_colours(obj: Any) -> tuple[Any, SurfaceColours | None]:
+    # a trimesh object, a Scene merged into one mesh (or one cloud if it holds only clouds),
+    # and the colours of its meshes, each part keeping its own
     import trimesh
 
-    return _merged_scene(obj, trimesh) if isinstance(obj, trimesh.Scene) else obj
-
-
-def _merged_scene(scene: Any, trimesh: Any) -> Any:
-    # the scene's geometry in world coordinates, as one mesh, or one cloud if it holds only clouds
-    parts = list(scene.dump())
+    if not isinstance(obj, trimesh.Scene):
+        return obj, trimesh_colours(obj) if isinstance(obj, trimesh.Trimesh) else None
+    parts = list(obj.dump())
     clouds = [part for part in parts if isinstance(part, trimesh.PointCloud)]
     if parts and len(clouds) == len(parts):
-        return trimesh.PointCloud(np.vstack([np.asarray(c.vertices) for c in clouds]))
+        return trimesh.PointCloud(np.vstack([np.asarray(c.vertices) for c in clouds])), None
     meshes = [part for part in parts if isinstance(part, trimesh.Trimesh)]
     if not meshes:
         raise ValueError("the trimesh Scene holds neither triangle meshes nor point clouds")
-    return trimesh.util.concatenate(meshes)
+    return _concatenated(meshes, trimesh), merge_colours(
+        [trimesh_colours(mesh) for mesh in meshes],
+        [len(mesh.vertices) for mesh in meshes],
+        [len(mesh.faces) for mesh in meshes],
+    )
+
+
+def _concatenated(meshes: list, trimesh: Any) -> Any:
+    # the meshes' vertices and faces stacked in order, as trimesh.util.concatenate stacks
+    # them, without merging their materials into one (which blurs several textures)
+    offsets = np.cumsum([0] + [len(mesh.vertices) for mesh in meshes[:-1]])
+    vertices = np.vstack([np.asarray(mesh.vertices, dtype=np.float64) for mesh in meshes])
+    faces = np.vstack([np.asarray(mesh.faces) + offset for mesh, offset in zip(meshes, offsets, strict=True)])
+    return trimesh.Trimesh(vertices, faces, process=False)
 
 
 def _from_open3d(obj: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
@@ -249,7 +260,8 @@ def trimesh_colours(mesh: Any) -> SurfaceColours | None:
     the image of a simple material (an OBJ's ``map_Kd``, whose ``Kd`` is left out as most
     viewers do); a material without an image colours every face with its base colour
     (``baseColorFactor`` or ``Kd``). Alpha is dropped; the grey placeholder trimesh makes for
-    texture coordinates without a material (an OBJ with no ``mtllib``) is no colour.
+    texture coordinates without a material (an OBJ with no ``mtllib``) is no colour. A
+    scene's meshes keep each their own (:func:`as_surface` merges them).
 
     Returns
     -------
@@ -259,9 +271,9 @@ def trimesh_colours(mesh: Any) -> SurfaceColours | None:
     visual = getattr(mesh, "visual", None)
     kind = getattr(visual, "kind", None)
     if kind == "vertex":
-        return SurfaceColours("vertex", values=np.asarray(visual.vertex_colors)[:, :3] / 255.0)
+        return SurfaceColours(vertex=np.asarray(visual.vertex_colors)[:, :3] / 255.0)
     if kind == "face":
-        return SurfaceColours("face", values=np.asarray(visual.face_colors)[:, :3] / 255.0)
+        return SurfaceColours(face=np.asarray(visual.face_colors)[:, :3] / 255.0)
     if kind != "texture":
         return None
     material = visual.material
@@ -275,9 +287,14 @@ def trimesh_colours(mesh: Any) -> SurfaceColours | None:
             factor = _unit_colour(getattr(material, "diffuse", None))
     if image is None or visual.uv is None:
         colour = np.ones(3) if factor is None else factor
-        return SurfaceColours("face", values=np.tile(colour, (len(mesh.faces), 1)))
+        return SurfaceColours(face=np.tile(colour, (len(mesh.faces), 1)))
     pixels = np.asarray(image.convert("RGB") if hasattr(image, "convert") else image, dtype=np.uint8)
-    return SurfaceColours("texture", uv=np.asarray(visual.uv, dtype=np.float64), image=pixels, factor=factor)
+    return SurfaceColours(
+        uv=np.asarray(visual.uv, dtype=np.float64),
+        images=(pixels,),
+        face_image=np.zeros(len(mesh.faces), dtype=np.int64),
+        factors=None if factor is None else factor[None],
+    )
 
 
 def _is_placeholder(image: Any) -> bool:
@@ -300,10 +317,10 @@ def _unit_colour(colour: Any) -> np.ndarray | None:
 def _open3d_colours(obj: Any) -> SurfaceColours | None:
     if ".t." in type(obj).__module__ + ".":
         if type(obj).__name__ == "TriangleMesh" and "colors" in obj.vertex:
-            return SurfaceColours("vertex", values=np.clip(obj.vertex.colors.numpy(), 0, 1))
+            return SurfaceColours(vertex=np.clip(obj.vertex.colors.numpy(), 0, 1))
         return None
     if type(obj).__name__ == "TriangleMesh" and obj.has_vertex_colors():
-        return SurfaceColours("vertex", values=np.clip(np.asarray(obj.vertex_colors), 0, 1))
+        return SurfaceColours(vertex=np.clip(np.asarray(obj.vertex_colors), 0, 1))
     return None
 
 
@@ -313,11 +330,11 @@ def _pyvista_colours(obj: Any) -> SurfaceColours | None:
         if name in obj.point_data:
             values = np.asarray(obj.point_data[name])
             if values.ndim == 2 and values.shape[1] in (3, 4) and values.dtype == np.uint8:
-                return SurfaceColours("vertex", values=values[:, :3] / 255.0)
+                return SurfaceColours(vertex=values[:, :3] / 255.0)
     return None
 
 
-_COLOURS = {"trimesh": trimesh_colours, "open3d": _open3d_colours, "pyvista": _pyvista_colours}
+_COLOURS = {"open3d": _open3d_colours, "pyvista": _pyvista_colours}
 
 
 def _sample_rgb8(result: Any) -> np.ndarray:

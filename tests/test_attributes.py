@@ -132,6 +132,7 @@ def test_texture_colours_match_the_texture(assets, glb_samples, kind):
     result = glb_samples if kind == "glb" else surfwbn.sample(assets[kind], 1000, seed=0)
     factor = FACTOR if kind == "glb" else (1.0, 1.0, 1.0)
     assert result.surface.colours.kind == "texture" and result.colors.shape == (result.n, 3)
+    assert len(result.surface.colours.images) == 1
     # every sample: red and green as the position says (a flipped or shifted texture fails)
     stored = np.round(255 * np.asarray(factor)) / 255  # the GLB keeps an 8-bit factor
     error = 255 * np.abs(result.colors[:, :2] - _texture_at_position(result.points, stored))
@@ -212,13 +213,63 @@ def test_texture_lookup_is_bilinear_between_texel_centres():
     np.testing.assert_allclose(texture_colours(image, centres)[:, 0], [1, 1, 0, 0.5, 1, 1])
 
 
+def test_the_parts_of_a_scene_keep_their_own_colours(tmp_path):
+    # a textured sphere, a sphere with a plain red texture, a vertex-coloured one and one
+    # without colours (white), in one GLB: trimesh's own merge packs the textures into one
+    # atlas and blurs the small one; each part here keeps its texture
+    from PIL import Image
+
+    vertices, faces, uv, image = coloured.textured_sphere(2)
+    red = np.zeros((8, 8, 3), dtype=np.uint8)
+    red[..., 0] = 200
+
+    def part(shift, visual=None):
+        mesh = trimesh.Trimesh(vertices + [3.0 * shift, 0, 0], faces, process=False)
+        if visual is not None:
+            mesh.visual = visual
+        return mesh
+
+    def textured(pixels):
+        material = trimesh.visual.material.PBRMaterial(baseColorTexture=Image.fromarray(pixels))
+        return trimesh.visual.TextureVisuals(uv=uv, material=material)
+
+    colours = np.column_stack([np.round(255 * (1 + vertices) / 2), np.full(len(vertices), 255)]).astype(
+        np.uint8
+    )
+    scene = trimesh.Scene(
+        [
+            part(0, textured(image)),
+            part(1, textured(red)),
+            part(2, trimesh.visual.ColorVisuals(vertex_colors=colours)),
+            part(3),
+        ]
+    )
+    path = tmp_path / "parts.glb"
+    path.write_bytes(scene.export(file_type="glb"))
+    result = surfwbn.sample(path, 1200, seed=0, max_iter=6)
+    assert result.surface.colours.kind == "mixed"
+    which = np.round(result.points[:, 0] / 3).astype(int)
+    assert np.bincount(which).min() > 200
+    local = result.points - np.column_stack([3.0 * which, 0 * which, 0 * which])
+    first = which == 0
+    assert (
+        255 * np.abs(result.colors[first, :2] - _texture_at_position(local[first])).max() < PER_SAMPLE_LEVELS
+    )
+    np.testing.assert_allclose(result.colors[which == 1], [[200 / 255, 0, 0]] * (which == 1).sum())
+    assert 255 * np.abs(result.colors[which == 2] - (1 + local[which == 2]) / 2).max() < PER_SAMPLE_LEVELS
+    np.testing.assert_array_equal(result.colors[which == 3], 1.0)
+
+
 def test_bad_colours_are_refused():
     V, F = np.eye(3), np.array([[0, 1, 2]])
     with pytest.raises(ValueError, match=r"vertex colours must have shape \(3, 3\), got \(2, 3\)"):
-        surfwbn.make_surface(V, F, colours=SurfaceColours("vertex", values=np.zeros((2, 3))))
+        surfwbn.make_surface(V, F, colours=SurfaceColours(vertex=np.zeros((2, 3))))
     with pytest.raises(ValueError, match=r"face colours must be RGB in \[0, 1\]"):
-        surfwbn.make_surface(V, F, colours=SurfaceColours("face", values=np.full((1, 3), 2.0)))
+        surfwbn.make_surface(V, F, colours=SurfaceColours(face=np.full((1, 3), 2.0)))
     with pytest.raises(ValueError, match=r"an \(h, w, 3\) uint8 image"):
+        surfwbn.make_surface(V, F, colours=SurfaceColours(uv=np.zeros((3, 2)), images=(np.zeros((4, 4)),)))
+    with pytest.raises(ValueError, match=r"face_image must name one of the 1 textures"):
+        texture = np.zeros((2, 2, 3), dtype=np.uint8)
         surfwbn.make_surface(
-            V, F, colours=SurfaceColours("texture", uv=np.zeros((3, 2)), image=np.zeros((4, 4)))
+            V, F, colours=SurfaceColours(uv=np.zeros((3, 2)), images=(texture,), face_image=np.array([1]))
         )

@@ -29,13 +29,17 @@ MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 VTK_SUFFIXES = (".vtk", ".vtp")
 
 
-def load_trimesh(path: Path, trimesh):
+def load_trimesh(path: Path, trimesh, *, scene: bool = False):
+    # the file as one trimesh object; a scene's meshes merged into one (``scene``: the Scene
+    # as it is, for convert.as_surface to merge with each mesh's colours)
     try:
         loaded = trimesh.load(path, process=False)
         if isinstance(loaded, trimesh.Scene):
             clouds = [g for g in loaded.geometry.values() if isinstance(g, trimesh.PointCloud)]
             if clouds and len(clouds) == len(loaded.geometry):
                 return trimesh.PointCloud(np.vstack([np.asarray(c.vertices) for c in clouds]))
+            if scene and any(isinstance(g, trimesh.Trimesh) for g in loaded.geometry.values()):
+                return loaded
             loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as error:  # trimesh raises many types for malformed files
         problem = _face_index_problem(path, error) if isinstance(error, IndexError) else None

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..convert import trimesh_colours
+from ..convert import as_surface, trimesh_colours
 from ..mesh.surface import Surface, make_surface
 from ..pointcloud import PointSurface
 from ._readers import MESH_SUFFIXES, VTK_SUFFIXES, load_trimesh, load_vtk, read_ply_vertices
@@ -90,7 +90,12 @@ def _read_trimesh(path: Path, points: bool) -> Surface | PointSurface:
     # a mesh file through trimesh; one without faces is a point cloud
     import trimesh
 
-    loaded = load_trimesh(path, trimesh)
+    loaded = load_trimesh(path, trimesh, scene=True)
+    if isinstance(loaded, trimesh.Scene):  # its meshes merged, each keeping its colours
+        try:
+            return as_surface(loaded)
+        except ValueError as error:
+            raise ValueError(f"{path}: {error}") from None
     faces = getattr(loaded, "faces", None)
     if faces is None or len(faces) == 0:
         if len(getattr(loaded, "vertices", ())) == 0:

@@ -2,88 +2,192 @@
 
 A point of the face (a, b, c) is w_a a + w_b b + w_c c, with barycentric weights w >= 0 that
 sum to 1; a value given at the vertices takes the same weights there. The colour of a
-surface point comes from its mesh's :class:`SurfaceColours`: vertex colours interpolated,
-the colour of its face, or a base-colour texture read at the interpolated texture
-coordinates.
+surface point comes from its mesh's :class:`SurfaceColours`, face by face: a base-colour
+texture read at the interpolated texture coordinates, the vertex colours interpolated, or
+the colour of the face.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 __all__ = [
-    "COLOUR_KINDS",
     "SurfaceColours",
     "check_colours",
+    "merge_colours",
     "barycentric_coordinates",
     "interpolate_at",
     "colours_at",
     "texture_colours",
 ]
 
-#: Where a mesh's colours come from: its vertices, its faces or a texture image.
-COLOUR_KINDS = ("vertex", "face", "texture")
-
 
 @dataclass(frozen=True)
 class SurfaceColours:
-    """The colour of a mesh's surface: one per vertex, one per face, or a texture.
+    """The colour of a mesh's surface, face by face: from a texture, its vertices or itself.
+
+    A face takes its texture where it has one (``face_image``), else the colours of its
+    vertices where all three have one, else its own colour, else white (glTF's default base
+    colour), so that the parts of a merged scene keep each their own kind of colour.
 
     Attributes
     ----------
-    kind : {"vertex", "face", "texture"}
-    values : (n_v, 3) or (n_f, 3) float array, or None
-        RGB in [0, 1] of each vertex (``"vertex"``) or of each face of the input face list
-        (``"face"``); None for a texture.
+    vertex : (n_v, 3) float array or None
+        RGB in [0, 1] of each vertex; NaN rows for vertices without one.
+    face : (n_f, 3) float array or None
+        RGB in [0, 1] of each face of the input face list; NaN rows for faces without one.
     uv : (n_v, 2) float array or None
-        Texture coordinates of each vertex (``"texture"``): (0, 0) is the image's lower
-        left corner, (1, 1) its upper right; coordinates outside [0, 1] repeat the image.
-    image : (h, w, 3) uint8 array or None
-        The base-colour texture, RGB, row 0 at the top.
-    factor : (3,) float array or None
-        The texture's colours are multiplied by it (glTF's ``baseColorFactor``); None for 1.
+        Texture coordinates of each vertex: (0, 0) is an image's lower left corner, (1, 1)
+        its upper right; coordinates outside [0, 1] repeat the image. NaN rows for
+        vertices of no textured face.
+    images : tuple of (h, w, 3) uint8 arrays
+        The base-colour textures, RGB, row 0 at the top.
+    face_image : (n_f,) int array or None
+        Index into ``images`` of each face's texture; -1 for none.
+    factors : (k, 3) float array or None
+        Each texture's colours are multiplied by its row (glTF's ``baseColorFactor``);
+        ones when None.
     """
 
-    kind: str
-    values: np.ndarray | None = None
+    vertex: np.ndarray | None = None
+    face: np.ndarray | None = None
     uv: np.ndarray | None = None
-    image: np.ndarray | None = None
-    factor: np.ndarray | None = None
+    images: tuple[np.ndarray, ...] = ()
+    face_image: np.ndarray | None = None
+    factors: np.ndarray | None = None
+
+    @property
+    def kind(self) -> str:
+        """Where the colours come from: ``"texture"``, ``"vertex"``, ``"face"``, or ``"mixed"``."""
+        kinds = [
+            name
+            for name, present in (
+                ("texture", bool(self.images)),
+                ("vertex", self.vertex is not None),
+                ("face", self.face is not None),
+            )
+            if present
+        ]
+        return kinds[0] if len(kinds) == 1 else "mixed"
 
 
-def check_colours(colours: SurfaceColours, n_vertices: int, n_faces: int) -> SurfaceColours:
-    """Check a mesh's colours against its vertex and face counts; returns them as float arrays.
+def check_colours(colours: SurfaceColours, n_vertices: int, faces: np.ndarray) -> SurfaceColours:
+    """Check a mesh's colours against its vertices and faces; returns them as float arrays.
+
+    Parameters
+    ----------
+    colours : SurfaceColours
+    n_vertices : int
+    faces : (n_f, 3) int array
+        The input face list.
 
     Raises
     ------
     ValueError
-        An unknown kind, an array of the wrong shape, values outside [0, 1] or not finite.
+        An array of the wrong shape, colours outside [0, 1], a texture that is no (h, w, 3)
+        uint8 image, a face naming no texture, or a textured face whose vertices lack
+        texture coordinates.
     """
-    if colours.kind not in COLOUR_KINDS:
-        raise ValueError(f"colours kind must be one of {', '.join(COLOUR_KINDS)}, got {colours.kind!r}")
-    if colours.kind == "texture":
-        uv = np.asarray(colours.uv, dtype=np.float64)
-        image = np.asarray(colours.image)
-        if uv.shape != (n_vertices, 2) or not np.isfinite(uv).all():
-            raise ValueError(f"texture coordinates must be finite, shape ({n_vertices}, 2), got {uv.shape}")
+    n_faces = len(faces)
+    vertex = None if colours.vertex is None else _unit_rgb(colours.vertex, n_vertices, "vertex")
+    face = None if colours.face is None else _unit_rgb(colours.face, n_faces, "face")
+    images = tuple(np.asarray(image) for image in colours.images)
+    if not images:
+        return SurfaceColours(vertex=vertex, face=face)
+    for image in images:
         if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8 or 0 in image.shape:
             raise ValueError(f"a texture must be an (h, w, 3) uint8 image, got {image.dtype} {image.shape}")
-        factor = None if colours.factor is None else _unit_rgb(np.asarray(colours.factor), (3,), "factor")
-        return SurfaceColours("texture", uv=uv, image=image, factor=factor)
-    rows = n_vertices if colours.kind == "vertex" else n_faces
-    return SurfaceColours(colours.kind, values=_unit_rgb(np.asarray(colours.values), (rows, 3), colours.kind))
+    uv = np.asarray(colours.uv, dtype=np.float64)
+    if uv.shape != (n_vertices, 2):
+        raise ValueError(f"texture coordinates must have shape ({n_vertices}, 2), got {uv.shape}")
+    face_image = np.asarray(colours.face_image if colours.face_image is not None else np.zeros(n_faces))
+    if face_image.shape != (n_faces,) or not np.issubdtype(face_image.dtype, np.integer):
+        raise ValueError(
+            f"face_image must be ({n_faces},) integers, got {face_image.dtype} {face_image.shape}"
+        )
+    if face_image.min(initial=0) < -1 or face_image.max(initial=0) >= len(images):
+        raise ValueError(f"face_image must name one of the {len(images)} textures, or -1 for none")
+    if not np.isfinite(uv[faces[face_image >= 0]]).all():
+        raise ValueError("texture coordinates must be finite at the vertices of every textured face")
+    return SurfaceColours(
+        vertex=vertex,
+        face=face,
+        uv=uv,
+        images=images,
+        face_image=face_image.astype(np.int64),
+        factors=None if colours.factors is None else _unit_rgb(colours.factors, len(images), "factor"),
+    )
 
 
-def _unit_rgb(values: np.ndarray, shape: tuple[int, ...], what: str) -> np.ndarray:
-    # RGB as floats in [0, 1]
+def _unit_rgb(values: object, rows: int, what: str) -> np.ndarray:
+    # RGB as floats in [0, 1], NaN for none
     values = np.asarray(values, dtype=np.float64)
-    if values.shape != shape:
-        raise ValueError(f"{what} colours must have shape {shape}, got {values.shape}")
-    if not (np.isfinite(values).all() and values.min(initial=0) >= 0 and values.max(initial=0) <= 1):
-        raise ValueError(f"{what} colours must be RGB in [0, 1]")
+    if values.shape != (rows, 3):
+        raise ValueError(f"{what} colours must have shape ({rows}, 3), got {values.shape}")
+    given = values[~np.isnan(values)]
+    if not (np.isfinite(given).all() and given.min(initial=0) >= 0 and given.max(initial=0) <= 1):
+        raise ValueError(f"{what} colours must be RGB in [0, 1] (NaN for none)")
     return values
+
+
+def merge_colours(
+    parts: Sequence[SurfaceColours | None], n_vertices: Sequence[int], n_faces: Sequence[int]
+) -> SurfaceColours | None:
+    """The colours of meshes merged into one, their vertices and faces stacked in order.
+
+    Parameters
+    ----------
+    parts : sequence of SurfaceColours or None
+        Each part's colours (None for a part without).
+    n_vertices, n_faces : sequence of int
+        Each part's vertex and face counts.
+
+    Returns
+    -------
+    SurfaceColours or None
+        None when no part has colours; a part without colours is white, as in
+        :class:`SurfaceColours`.
+    """
+    if all(part is None for part in parts):
+        return None
+    parts = [part or SurfaceColours() for part in parts]
+
+    def stacked(name: str, counts: Sequence[int], width: int) -> np.ndarray | None:
+        arrays = [getattr(part, name) for part in parts]
+        if all(array is None for array in arrays):
+            return None
+        return np.concatenate(
+            [
+                np.full((count, width), np.nan) if a is None else np.asarray(a, float)
+                for a, count in zip(arrays, counts, strict=True)
+            ]
+        )
+
+    images, face_image, factors = [], [], []
+    for part, count in zip(parts, n_faces, strict=True):
+        if part.images:
+            offset = len(images)
+            indices = (
+                np.zeros(count, dtype=np.int64) if part.face_image is None else np.asarray(part.face_image)
+            )
+            face_image.append(np.where(indices >= 0, indices + offset, -1))
+            images += list(part.images)
+            factors.append(
+                np.ones((len(part.images), 3)) if part.factors is None else np.asarray(part.factors)
+            )
+        else:
+            face_image.append(np.full(count, -1, dtype=np.int64))
+    return SurfaceColours(
+        vertex=stacked("vertex", n_vertices, 3),
+        face=stacked("face", n_faces, 3),
+        uv=stacked("uv", n_vertices, 2) if images else None,
+        images=tuple(images),
+        face_image=np.concatenate(face_image) if images else None,
+        factors=np.concatenate(factors) if images else None,
+    )
 
 
 def barycentric_coordinates(corners: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -183,18 +287,32 @@ def colours_at(
     corners : (n, 3) int array
         The vertices of each point's face.
     faces : (n,) int array
-        Each point's face in the input face list (for face colours).
+        Each point's face in the input face list.
     weights : (n, 3) float array
         Barycentric weights of each point in its face.
 
     Returns
     -------
     (n, 3) float array
-        RGB in [0, 1].
+        RGB in [0, 1]: the texture, else the vertices', else the face's colour, else white.
     """
-    if colours.kind == "face":
-        return colours.values[faces]
-    if colours.kind == "vertex":
-        return np.clip(interpolate_at(colours.values, corners, weights), 0.0, 1.0)
-    rgb = texture_colours(colours.image, interpolate_at(colours.uv, corners, weights))
-    return rgb if colours.factor is None else rgb * colours.factor
+    rgb = np.ones((len(faces), 3))
+    done = np.zeros(len(faces), dtype=bool)
+    if colours.images:
+        texture = colours.face_image[faces]
+        for index, image in enumerate(colours.images):
+            on = np.flatnonzero(texture == index)
+            if len(on):
+                found = texture_colours(image, interpolate_at(colours.uv, corners[on], weights[on]))
+                rgb[on] = found if colours.factors is None else found * colours.factors[index]
+        done = texture >= 0
+    if colours.vertex is not None:
+        found = interpolate_at(colours.vertex, corners, weights)
+        use = ~done & ~np.isnan(colours.vertex[corners]).any(axis=(1, 2))
+        rgb[use] = np.clip(found[use], 0.0, 1.0)
+        done |= use
+    if colours.face is not None:
+        found = colours.face[faces]
+        use = ~done & ~np.isnan(found).any(axis=1)
+        rgb[use] = found[use]
+    return rgb

@@ -192,7 +192,7 @@ def make_surface(
     dropped_area = float(0.5 * double_area[~keep].sum())
     _check_dropped(int((~keep).sum()), dropped_area, dropped_area + float(areas.sum()))
     if colours is not None:
-        colours = check_colours(colours, len(vertex_array), len(face_array))
+        colours = check_colours(colours, len(vertex_array), face_array)
     return Surface(
         vertices=vertex_array,
         faces=face_array[keep],
