@@ -317,3 +317,137 @@ def test_screenshot_views_and_legend(two_classes):
     assert pixels_near(corner, CLASS_COLOURS[0], 60) > 5 and pixels_near(corner, CLASS_COLOURS[1], 60) > 5
     with pytest.raises(ValueError, match="view must be one of auto, front"):
         viewer.Display(view="diagonal")
+
+
+# --- the window's layout, its buttons and its colours (off screen) ---------------------------
+
+
+@pytest.fixture(scope="module")
+def settled(spot):
+    return viewer.run_to_end(viewer.new_state(spot, 400, max_iter=12, seed=0))
+
+
+def _window(state, size):
+    from surfwbn_viewer.window import ViewerWindow
+
+    return ViewerWindow(state, off_screen=True, window_size=size)
+
+
+def _overlaps(boxes: dict) -> list[str]:
+    names = sorted(boxes)
+    return [
+        f"{a} {boxes[a]} and {b} {boxes[b]}"
+        for i, a in enumerate(names)
+        for b in names[i + 1 :]
+        if min(boxes[a][2], boxes[b][2]) > max(boxes[a][0], boxes[b][0])
+        and min(boxes[a][3], boxes[b][3]) > max(boxes[a][1], boxes[b][1])
+    ]
+
+
+@pytest.mark.parametrize("size", [(1200, 800), (800, 600)])
+def test_window_texts_bar_and_buttons_do_not_overlap(settled, size):
+    pytest.importorskip("pyvista")
+    window = _window(viewer.new_state(settled.surface, [150, 150], max_iter=1), size)
+    try:
+        seen = []
+        for key in ("", "o", "c", "o"):  # legend; + Open3D; + colour bar; colour bar alone
+            if key:
+                window.press(key)
+            boxes = window.overlay_boxes()
+            seen.append(set(boxes))
+            width, height = size
+            for name, (x0, y0, x1, y1) in boxes.items():
+                assert 0 <= x0 < x1 <= width and 0 <= y0 < y1 <= height, f"{name} leaves the window"
+            assert not _overlaps(boxes), f"after {key!r}: " + "; ".join(_overlaps(boxes))
+        assert {"help", "legend0", "legend1"} <= seen[0] and "legend2" in seen[1]  # Open3D's line
+        assert {"wbn_stats", "peer_stats", "colour bar area / mean"} <= seen[2]
+    finally:
+        window.plotter.close()
+
+
+def _display_points(plotter, points: np.ndarray) -> np.ndarray:
+    # world points in window pixels (from the lower left), through the camera's projection
+    width, height = plotter.window_size
+    camera = plotter.renderer.GetActiveCamera()
+    matrix = camera.GetCompositeProjectionTransformMatrix(width / height, -1, 1)
+    project = np.array([[matrix.GetElement(i, j) for j in range(4)] for i in range(4)])
+    clip = np.column_stack([points, np.ones(len(points))]) @ project.T
+    ndc = clip[:, :2] / clip[:, 3:]
+    return (ndc + 1) / 2 * np.array([width, height])
+
+
+def test_open3d_key_fits_both_panes_in_the_window(settled):
+    pytest.importorskip("pyvista")
+    pytest.importorskip("open3d")
+    from surfwbn_viewer.window import WINDOW_REGION
+
+    width, height = 1000, 600
+    window = _window(settled, (width, height))
+    try:
+        vertices = settled.surface.vertices
+        alone = _display_points(window.plotter, vertices)
+        window.press("o")
+        import pyvista
+
+        peer = pyvista.wrap(window.plotter.actors["peer_surface"].GetMapper().GetInput())
+        offset = np.asarray(peer.points) - vertices
+        both = _display_points(window.plotter, np.vstack([vertices, vertices + offset]))
+        low = np.array(WINDOW_REGION[:2]) * (width, height)
+        high = np.array(WINDOW_REGION[2:]) * (width, height)
+        slack = 2.0  # pixels
+        assert (both >= low - slack).all() and (both <= high + slack).all()
+        # side by side, the panes span most of the region's width (its height bounds them here)
+        assert np.ptp(both[:, 0]) > 0.6 * (high[0] - low[0])
+        assert both[len(vertices) :, 0].min() > both[: len(vertices), 0].max()
+        window.press("o")  # the one pane back to its own framing
+        np.testing.assert_allclose(_display_points(window.plotter, vertices), alone, atol=1.0)
+    finally:
+        window.plotter.close()
+
+
+def _button_pixel(window, image: np.ndarray, label: str) -> np.ndarray:
+    x0, y0, x1, y1 = window.overlay_boxes()[f"button_{label}"]
+    return image[image.shape[0] - int((y0 + y1) / 2), int((x0 + x1) / 2)].astype(int)
+
+
+def test_buttons_show_what_the_keys_turned_on(start):
+    pytest.importorskip("pyvista")
+    from surfwbn_viewer.window import screenshot_array
+
+    steelblue, white = np.array([70, 130, 180]), np.array([255, 255, 255])
+    window = _window(viewer.toggle_capacity(start), (640, 480))  # as `surfwbn view --capacity`
+    try:
+        ticked = _button_pixel(window, screenshot_array(window.plotter), "capacity")
+        assert np.abs(ticked - steelblue).max() < 30
+        for key, label in (("c", "capacity"), ("g", "quadrature"), ("m", "wireframe"), ("g", "quadrature")):
+            window.press(key)
+            on = {
+                "capacity": window.state.display.capacity,
+                "quadrature": window.state.display.quadrature,
+                "wireframe": window.state.display.wireframe,
+            }[label]
+            pixel = _button_pixel(window, screenshot_array(window.plotter), label)
+            assert np.abs(pixel - (steelblue if on else white)).max() < 30, (key, label, on, pixel)
+    finally:
+        window.plotter.close()
+
+
+def test_capacity_colours_keep_the_samples_visible(settled):
+    pytest.importorskip("pyvista")
+    import matplotlib
+    from surfwbn_viewer.window import CAPACITY_CMAP, MESH_COLOUR, render_picture
+
+    # no colour of the map is near the surface's grey, the mean's least of all
+    colours = matplotlib.colormaps[CAPACITY_CMAP](np.linspace(0, 1, 101))[:, :3]
+    assert np.abs(colours - np.array(MESH_COLOUR)).max(axis=1).min() > 0.3
+    # the settled samples capture near the mean; coloured by it, they still stand out
+    # from the surface as much as in their class colour
+    assert np.abs(controls.sample_capacity(settled) - 1).mean() < 0.1
+
+    def coloured_pixels(image: np.ndarray) -> int:
+        image = image.astype(int)
+        return int((image.max(axis=-1) - image.min(axis=-1) > 60).sum())
+
+    by_class = coloured_pixels(render_picture(settled, window_size=(480, 360)))
+    by_capacity = coloured_pixels(render_picture(viewer.toggle_capacity(settled), window_size=(480, 360)))
+    assert by_capacity > 0.7 * by_class > 1000

@@ -38,8 +38,11 @@ QUADRATURE_COLOUR = (0.1, 0.1, 0.1)
 #: Sphere radius over the class radius (half the hexagonal spacing of the class): spheres
 #: of neighbouring samples stay apart.
 SPHERE_SCALE = 0.6
-#: Captured area over the mean shown from blue to red.
+#: Captured area over the mean shown from the colour map's first colour to its last.
 CAPACITY_RANGE = (0.5, 1.5)
+#: The captured-area colours: a map none of whose colours is near the surface's grey (a
+#: diverging map's pale middle hid the samples at the mean, the even ones).
+CAPACITY_CMAP = "viridis"
 
 #: Keys of the interactive window: key symbol -> what it does.
 KEYS: Mapping[str, str] = {
@@ -73,9 +76,9 @@ def _pyvista():
 
 
 def _help_text() -> str:
+    # two keys a line: narrow enough for the top left corner, clear of the legend on the right
     entries = [f"{key}: {what}" for key, what in KEYS.items()] + ["q: quit"]
-    half = (len(entries) + 1) // 2
-    return "   ".join(entries[:half]) + "\n" + "   ".join(entries[half:])
+    return "\n".join("   ".join(entries[i : i + 2]) for i in range(0, len(entries), 2))
 
 
 def make_plotter(*, off_screen: bool, window_size: tuple[int, int] = (1200, 800)):
@@ -225,7 +228,7 @@ def draw(
             samples,
             name="samples",
             scalars="capacity",
-            cmap="coolwarm",
+            cmap=CAPACITY_CMAP,
             clim=CAPACITY_RANGE,
             scalar_bar_args=bar,
             reset_camera=False,
@@ -263,7 +266,7 @@ def draw(
                 peer,
                 name="peer_samples",
                 scalars="capacity",
-                cmap="coolwarm",
+                cmap=CAPACITY_CMAP,
                 clim=CAPACITY_RANGE,
                 show_scalar_bar=False,
                 reset_camera=False,
@@ -271,16 +274,21 @@ def draw(
         else:
             peer = sphere_mesh(state.peer + offset, peer_radii, {})
             plotter.add_mesh(peer, name="peer_samples", color=CLASS_COLOURS[0] / 255, reset_camera=False)
+    text = _status(state) if caption is None else caption
+    plotter.add_text(text, position="lower_left", font_size=9, color="black", name="status")
+    legend_depth = _legend(plotter, state)
+    # the two panes' statistics hang below the top band (the help, the legend, the colour bar)
+    width, height = plotter.window_size
+    stats_top = height - max(_TOP_BAND, legend_depth + 8)
+    if display.side_by_side and state.peer is not None:
         ours = controls.pane_stats(state.sampler.points, state.surface.area, capacity)
         theirs = controls.pane_stats(state.peer, state.surface.area, peer_capacity)
         for name, text, x in (
-            ("wbn_stats", _stats_text("surfwbn", ours), 0.15),
-            ("peer_stats", _stats_text("Open3D Poisson disk", theirs), 0.58),
+            ("wbn_stats", _stats_text("surfwbn", ours), max(0.15 * width, 150)),
+            ("peer_stats", _stats_text("Open3D Poisson disk", theirs), 0.58 * width),
         ):
-            plotter.add_text(text, position=(x, 0.79), viewport=True, font_size=9, color="black", name=name)
-    text = _status(state) if caption is None else caption
-    plotter.add_text(text, position="lower_left", font_size=9, color="black", name="status")
-    _legend(plotter, state)
+            actor = plotter.add_text(text, position=(x, stats_top), font_size=9, color="black", name=name)
+            actor.GetTextProperty().SetVerticalJustificationToTop()
     if reset_camera:
         vertices = state.surface.vertices
         camera = view_camera(display.view, vertices.min(axis=0), vertices.max(axis=0))
@@ -290,18 +298,18 @@ def draw(
         seen = np.vstack(seen)
         if display.side_by_side:
             # below the statistics of the two panes
-            region = (*region[:3], min(region[3], 0.76))
+            region = (*region[:3], min(region[3], (stats_top - _STATS_HEIGHT) / height))
         place_camera(plotter, camera, seen, region=region)
     plotter.render()
 
 
-def _legend(plotter, state: ViewerState) -> None:
+def _legend(plotter, state: ViewerState) -> float:
     # the classes and their counts, top right, each line in its class's colour; the colour
-    # bar takes that place with --capacity
+    # bar takes that place with --capacity. Returns how far down it reaches, in pixels.
     for index in range(_LEGEND_LINES + 1):
         plotter.remove_actor(f"legend{index}", render=False)
     if state.display.capacity:
-        return
+        return 0.0
     classes = state.problem.classes if state.problem.spec.n_classes > 1 else None
     entries = [(label, rgb) for rgb, label in legend_entries(classes, state.n)][:_LEGEND_LINES]
     if state.display.side_by_side and state.peer is not None:
@@ -317,10 +325,15 @@ def _legend(plotter, state: ViewerState) -> None:
             name=f"legend{index}",
         )
         actor.GetTextProperty().SetJustificationToRight()
+    return 14 + line * (len(entries) + 0.3)
 
 
 _LEGEND_LINES = 10
 _LEGEND_FONT = 11
+#: Pixels from the top kept for the help (five lines), the legend and the colour bar.
+_TOP_BAND = 100
+#: Pixels of the panes' statistics (three lines), and a gap below them.
+_STATS_HEIGHT = 64
 
 
 def screenshot_array(plotter) -> np.ndarray:
@@ -405,6 +418,7 @@ class ViewerWindow:
         self.picture_path = Path(picture_path)
         self.plotter = make_plotter(off_screen=off_screen, window_size=window_size)
         self._buttons: dict[str, object] = {}
+        self._button_boxes: dict[str, tuple[float, float, float, float]] = {}
         self._sliders: dict[str, object] = {}
         self.keys: dict[str, Callable[[], None]] = {
             "space": lambda: self.apply(controls.press_run),
@@ -420,25 +434,34 @@ class ViewerWindow:
         for key, action in self.keys.items():
             self.plotter.add_key_event(key, action)
         self._add_widgets(window_size)
-        self.plotter.add_text(
+        # top left, above the buttons; the legend and the colour bar are top right
+        help_text = self.plotter.add_text(
             _help_text(),
-            position="upper_edge",
-            font_size=8,
+            position=(0.01, 0.99),
+            viewport=True,
+            font_size=7,
             color=(0.3, 0.3, 0.3),
             name="help",
         )
+        help_text.GetTextProperty().SetVerticalJustificationToTop()
         self.plotter.add_timer_event(max_steps=2**31 - 1, duration=50, callback=lambda _: self.on_timer())
-        draw(self.plotter, self.state, reset_camera=True)
         self._sync_buttons()
+        draw(self.plotter, self.state, reset_camera=True)
 
     def apply(self, control: Callable[..., ViewerState], *args) -> None:
-        """Run one control on the state and redraw; a bad value becomes the status message."""
+        """Run one control on the state and redraw; a bad value becomes the status message.
+
+        The camera is fitted again when the second pane comes or goes, so that both panes
+        (or the one left) fill the window.
+        """
+        before = self.state.display
         try:
             self.state = control(self.state, *args)
         except (ValueError, OSError) as error:
             self.state = dataclasses.replace(self.state, message=f"error: {error}")
-        draw(self.plotter, self.state)
+        # the buttons' states first: the redraw's render shows them
         self._sync_buttons()
+        draw(self.plotter, self.state, reset_camera=self.state.display.side_by_side != before.side_by_side)
 
     def press(self, key: str) -> None:
         """What pressing ``key`` does (see :data:`KEYS`)."""
@@ -481,6 +504,32 @@ class ViewerWindow:
             message = f"error: {error}"
         self.state = dataclasses.replace(self.state, message=message)
         draw(self.plotter, self.state)
+
+    def overlay_boxes(self) -> dict[str, tuple[float, float, float, float]]:
+        """Where each text, the colour bar and each button lie, as drawn now.
+
+        Returns
+        -------
+        dict
+            Name -> (x0, y0, x1, y1) in pixels from the lower left corner: the text actors
+            (the help, the legend lines, the statistics, the button labels) as VTK lays them
+            out, the colour bar with its title and labels, and the buttons.
+        """
+        import vtk
+
+        renderer = self.plotter.renderer
+        boxes = dict(self._button_boxes)
+        for name, actor in self.plotter.actors.items():
+            if isinstance(actor, vtk.vtkTextActor) and actor.GetVisibility():
+                x, y = actor.GetActualPositionCoordinate().GetComputedDisplayValue(renderer)
+                box = [0.0] * 4
+                actor.GetBoundingBox(renderer, box)
+                boxes[name] = (x + box[0], y + box[2], x + box[1], y + box[3])
+        for title, bar in self.plotter.scalar_bars.items():
+            low = bar.GetPositionCoordinate().GetComputedDisplayValue(renderer)
+            high = bar.GetPosition2Coordinate().GetComputedDisplayValue(renderer)
+            boxes[f"colour bar {title}"] = (*low, *high)
+        return boxes
 
     def show(self) -> None:
         """Open the window and run until it is closed."""
@@ -538,6 +587,7 @@ class ViewerWindow:
             self._buttons[label] = plotter.add_checkbox_button_widget(
                 callback, value=False, position=(10, y), size=28, color_on="steelblue", color_off="white"
             )
+            self._button_boxes[f"button_{label}"] = (10, y, 38, y + 28)
             plotter.add_text(label, position=(44, y + 4), font_size=9, color="black", name=f"label_{label}")
 
     def _sync_buttons(self) -> None:
