@@ -159,3 +159,66 @@ def test_an_open_scan_is_trimmed_where_its_data_ends(spot):
     # the plane's area comes out within a few per cent of the truth (the skin adds ~13 %)
     truth = trimesh.Trimesh(*bumpy_plane(), process=False).area
     assert abs(trimesh.Trimesh(trimmed.vertices, trimmed.faces, process=False).area - truth) < 0.08 * truth
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_normals_of_a_noisy_thin_slab_stay_on_their_side(seed):
+    from data_gen.meshes import thin_shell
+    from data_gen.scans import make_scan
+    from surfwbn.pointcloud import estimate_normals
+
+    # a slab 0.055 thick under 20,000 points with noise 0.4 % of the diagonal: the 60-point
+    # plane fits a noisy scan gets reach across it, and an orientation spread over their
+    # graph turned one whole side inwards (9332 and 9401 of the points at seeds 0 and 1)
+    vertices, faces = thin_shell(1.0, 0.055, 16)
+    scan = make_scan(vertices, faces, 20000, noise=0.004, seed=seed)
+    normals = estimate_normals(scan.points, neighbours=60)
+    slab = trimesh.Trimesh(vertices, faces, process=False)
+    _, _, face = trimesh.proximity.closest_point(slab, scan.points)
+    inward = np.einsum("ij,ij->i", normals, slab.face_normals[face]) < 0
+    assert inward.mean() < 0.01
+
+
+@pytest.mark.slow
+def test_the_noisy_bunny_reconstructs_whole_ears_included(tmp_path, bunny):
+    from PIL import Image
+
+    from data_gen.scans import make_scan, write_scan
+    from surfwbn.exchange import load_surface
+
+    # noise 0.5 % of the diagonal, 4000 samples, no density trimming: the flipped patch of
+    # normals on the back ear once tore it open (a boundary loop there) and cut its tip
+    scan = write_scan(
+        tmp_path / "scan.ply", make_scan(bunny.vertices, bunny.faces, 40000, noise=0.005, seed=0)
+    )
+    out, picture = tmp_path / "mesh.ply", tmp_path / "side.png"
+    args = ["reconstruct", str(scan), "-n", "4000", "-o", str(out), "--trim", "0", "--png", str(picture)]
+    assert main([*args, "--view", "side", "-q"]) == 0
+    mesh = load_surface(out)
+    rebuilt = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    assert rebuilt.is_watertight and len(rebuilt.outline().entities) == 0
+    # every part of the truth is covered, the ears' tips most of all (once 2.9 % of the
+    # diagonal away from the reconstruction; now 1.2 %)
+    diagonal = np.linalg.norm(np.ptp(bunny.vertices, axis=0))
+    truth = trimesh.Trimesh(bunny.vertices, bunny.faces, process=False)
+    points, _ = trimesh.sample.sample_surface(truth, 50000, seed=2)
+    _, gap, _ = trimesh.proximity.closest_point(rebuilt, points)
+    ears = points[:, 1] > np.percentile(points[:, 1], 90)
+    assert gap[ears].max() < 0.02 * diagonal and np.percentile(gap, 99) < 0.01 * diagonal
+    # the picture shows the whole shape: nothing of it on the picture's edges
+    image = np.asarray(Image.open(picture).convert("RGB")).astype(int)
+    scene = image[int(0.1 * len(image)) :]  # below the title
+    edges = np.concatenate([scene[-1], scene[:, 0], scene[:, -1]])
+    assert (edges.min(axis=-1) > 245).all()
+
+
+def test_reconstruct_samples_with_the_fast_settings_unless_asked():
+    from surfwbn.cli import _build_parser
+    from surfwbn.cli._common import config_from_args
+    from surfwbn.sampler import FAST_CONFIG, SamplerConfig
+
+    parser = _build_parser()
+    base = ["reconstruct", "scan.ply", "-n", "4000", "-o", "mesh.ply"]
+    assert config_from_args(parser.parse_args(base)) == FAST_CONFIG
+    assert config_from_args(parser.parse_args([*base, "--quality", "default"])) == SamplerConfig()
+    assert config_from_args(parser.parse_args([*base, "--max-iter", "12"])).max_iter == 12

@@ -45,7 +45,17 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="draw the blue-noise samples on the mesh in the --png picture",
     )
     add_view_option(parser)
-    add_sampler_options(parser, quiet_help="print nothing but errors")
+    from ..apps.presets import RECONSTRUCTION_QUALITY
+    from ..sampler.config import QUALITIES
+
+    parser.add_argument(
+        "--quality",
+        choices=tuple(QUALITIES),
+        default=RECONSTRUCTION_QUALITY,
+        help=f"sampler settings the other options start from (default {RECONSTRUCTION_QUALITY}: "
+        "Poisson smooths over the defaults' extra regularity, in half the time)",
+    )
+    add_sampler_options(parser, base=QUALITIES[RECONSTRUCTION_QUALITY], quiet_help="print nothing but errors")
 
 
 def run(args: argparse.Namespace) -> int:

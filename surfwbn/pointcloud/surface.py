@@ -84,14 +84,21 @@ class PointSurface:
         return len(self.points)
 
 
+#: Neighbours per point in the graph the orientation spreads over. Fewer than a noisy scan's
+#: plane fits take (up to 60): a wider graph joins the two sides of a part thinner than its
+#: reach, and the orientation crossing there flips a whole patch (the bunny's ear).
+ORIENT_NEIGHBOURS = 16
+
+
 def estimate_normals(points: np.ndarray, *, neighbours: int = 30) -> np.ndarray:
     """Unit normals of a point cloud, consistently oriented, pointing outwards overall.
 
     Open3D fits a plane to each point's ``neighbours`` nearest points (PCA) and propagates
-    one orientation over a minimum spanning tree of the tangent planes
-    (``orient_normals_consistent_tangent_plane``, after Hoppe et al. 1992); where that
-    fails (its triangulation does on co-planar or co-circular points),
-    :func:`~surfwbn.pointcloud.orient_normals` propagates it over the k-NN graph instead.
+    one orientation over a minimum spanning tree of the tangent planes of each point's
+    nearest :data:`ORIENT_NEIGHBOURS` (``orient_normals_consistent_tangent_plane``, after
+    Hoppe et al. 1992); where that fails (its triangulation does on co-planar or
+    co-circular points), :func:`~surfwbn.pointcloud.orient_normals` propagates it over the
+    k-NN graph instead.
     The whole set is then flipped if needed so that normals point away from the centroid
     on average.
 
@@ -118,11 +125,12 @@ def estimate_normals(points: np.ndarray, *, neighbours: int = 30) -> np.ndarray:
             "(pip install 'surfwbn[open3d]')"
         ) from None
     k = int(min(neighbours, len(points) - 1))
+    orient_k = int(min(k, ORIENT_NEIGHBOURS))
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(knn=k))
     unoriented = np.array(cloud.normals, dtype=np.float64)
     try:
-        cloud.orient_normals_consistent_tangent_plane(k)
+        cloud.orient_normals_consistent_tangent_plane(orient_k)
         normals = np.asarray(cloud.normals, dtype=np.float64)
     except RuntimeError:
         # its triangulation fails on co-planar or co-circular points (Qhull precision
@@ -133,7 +141,7 @@ def estimate_normals(points: np.ndarray, *, neighbours: int = 30) -> np.ndarray:
     if bad.any():
         raise ValueError(f"normals could not be estimated at {int(bad.sum())} of {len(points)} points")
     if normals is None:
-        normals = orient_normals(points, unoriented / length[:, None], neighbours=k)
+        normals = orient_normals(points, unoriented / length[:, None], neighbours=orient_k)
     else:
         normals /= length[:, None]
     if np.einsum("ij,ij->", normals, points - points.mean(axis=0)) < 0:
