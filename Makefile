@@ -46,6 +46,11 @@ $(VENV)/.bench-installed: $(VENV)/.installed
 bench: $(VENV)/.bench-installed
 	$(BIN)/python benchmarks/run_all.py
 
+# the pictures of docs/gallery.md and the page, drawn by today's code (needs the shared meshes)
+.PHONY: gallery
+gallery: $(VENV)/.bench-installed
+	$(BIN)/python benchmarks/gallery.py
+
 # The API reference and guides (mkdocs.yml, docs/) as a static site in site/; --strict fails
 # on a broken link or a docstring the reference cannot read.
 .PHONY: docs

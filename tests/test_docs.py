@@ -162,3 +162,33 @@ def test_python_m_surfwbn_is_the_command(tmp_path):
     from surfwbn.exchange import load_samples
 
     assert load_samples(out).points.shape == (64, 3)
+
+
+PICTURE = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
+GALLERY = ROOT / "docs" / "gallery.md"
+
+
+def test_every_picture_the_pages_show_is_committed():
+    # mkdocs --strict builds the site only with every picture there; the README's too
+    shown = []
+    for page in PAGES:
+        for link in PICTURE.findall(page.read_text(encoding="utf-8")):
+            assert "://" not in link, f"{page.name} shows a picture from elsewhere: {link}"
+            path = (page.parent / link).resolve()
+            assert path.is_file(), f"{page.relative_to(ROOT)} shows {link}, which is missing"
+            shown.append(path)
+    assert (ROOT / "docs" / "gallery" / "bunny_two_classes.png").resolve() in shown
+
+
+def test_the_gallery_shows_each_kind_of_picture_small():
+    text = GALLERY.read_text(encoding="utf-8")
+    names = {(GALLERY.parent / link).resolve() for link in PICTURE.findall(text)}
+    committed = set((ROOT / "docs" / "gallery").glob("*.png"))
+    assert {path.resolve() for path in committed} == names  # none missing, none left over
+    for kind in ("Open3D", "point-cloud-utils", "spectr", "class", "density", "uneven", "reconstruct"):
+        assert kind in text, f"the gallery has no picture of {kind!r}"
+    assert "stippl" in text.lower() and "surfwbn view" in text
+    sizes = {path.name: path.stat().st_size for path in committed}
+    assert max(sizes.values()) < 800_000 and sum(sizes.values()) < 5_000_000, sizes
+    # each picture's caption names the commands that drew it
+    assert text.count("```sh") == len(names)
